@@ -1,0 +1,1 @@
+"""Hydra configs of wcrl, found as ``pkg://wcrl.conf``."""

@@ -1,0 +1,30 @@
+# Autonomous navigation (Sec. 3.4.1): reward Eq. 3.18-3.21 with Table 3.1 and the errata of
+# wcrl/tasks/rewards.py; terminal states of wcrl/tasks/navigation.py.
+task:
+  reset_mode: train
+  scenario: null
+  crash_range: 0.05
+  overturn_deg: 30.0
+  stuck_steps: 100
+  stuck_distance: 0.05
+  stuck_yaw: 0.1
+  max_steps: null
+  pose_source: odometry
+  start_lateral_jitter: 0.15
+  start_yaw_jitter_deg: 30.0
+  start_goal_clearance: 1.0
+  arena_clearance: 0.9
+reward:
+  mode: autonomous
+  l_d: 5.0
+  l_s: 1.0
+  l_g: 1.0
+  alpha: -0.25
+  d_min: 0.1
+  d_min_window: 20
+  beta1: -0.25
+  beta2: -0.125
+  s_min: 0.25
+  goal_reward: 100.0
+  time_penalty: -0.1
+  crash_reward: -100.0

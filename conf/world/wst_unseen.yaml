@@ -1,0 +1,4 @@
+# world file: wcrl/worlds/wst_unseen.yaml (or set file: to a path of your own)
+name: wst_unseen
+file: null
+max_steps: null   # null: the world file's max_steps

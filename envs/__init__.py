@@ -1,0 +1,6 @@
+"""TorchRL environments over the wheelchair simulator (installed as ``wcrl.envs``)."""
+from .wheelchair_env import WheelchairEnv
+from .transforms import ObservationAssembler, ObsEntry, autonomous_observation
+from .factory import make_env
+
+__all__ = ["WheelchairEnv", "ObservationAssembler", "ObsEntry", "autonomous_observation", "make_env"]

@@ -1,0 +1,74 @@
+"""Build a (transformed) wheelchair env from a Hydra/OmegaConf config or a plain mapping.
+
+``make_env(cfg)`` reads the groups of ``conf/``: ``world``, ``robot``, ``sensors`` (range sensors,
+the observation entries and the history length), ``physics``, ``randomization`` and ``task``
+(task and reward settings). It returns ``TransformedEnv(WheelchairEnv, ObservationAssembler
+[+ CatFrames])``. ``make_batched_env`` wraps it in a ``SerialEnv`` or ``ParallelEnv`` (one
+PyBullet client per worker), seeding worker ``i`` with ``seed + i``.
+"""
+from __future__ import annotations
+
+import functools
+from typing import Any, Mapping
+
+from torchrl.envs import CatFrames, Compose, ParallelEnv, SerialEnv, TransformedEnv
+
+from .transforms import ObservationAssembler
+from .wheelchair_env import WheelchairEnv
+
+
+def _plain(cfg: Any) -> Any:
+    try:
+        from omegaconf import DictConfig, ListConfig, OmegaConf
+
+        if isinstance(cfg, (DictConfig, ListConfig)):
+            return OmegaConf.to_container(cfg, resolve=True)
+    except ImportError:  # pragma: no cover
+        pass
+    return cfg
+
+
+def make_base_env(cfg: Mapping, seed: int | None = None) -> WheelchairEnv:
+    cfg = _plain(cfg)
+    world = cfg.get("world", {}) or {}
+    name = world.get("name", "wst_train") if isinstance(world, Mapping) else world
+    task = dict(cfg.get("task", {}).get("task", {}) or {})
+    if isinstance(world, Mapping) and world.get("max_steps") is not None:
+        task.setdefault("max_steps", world["max_steps"])
+    sensors = cfg.get("sensors", {}) or {}
+    return WheelchairEnv(
+        world=world.get("file") or name if isinstance(world, Mapping) else name,
+        robot=cfg.get("robot"),
+        range_sensors=sensors.get("range_sensors"),
+        physics=cfg.get("physics"),
+        randomization=cfg.get("randomization"),
+        task=task,
+        reward=cfg.get("task", {}).get("reward"),
+        seed=cfg.get("seed", 0) if seed is None else seed,
+    )
+
+
+def make_env(cfg: Mapping, seed: int | None = None) -> TransformedEnv:
+    """The env with its observation assembled as configured in ``cfg.sensors``."""
+    cfg = _plain(cfg)
+    base = make_base_env(cfg, seed)
+    sensors = cfg.get("sensors", {}) or {}
+    entries = sensors.get("observation")
+    if not entries:
+        raise ValueError("config sensors.observation is empty: list the observation entries")
+    transforms = [ObservationAssembler(entries)]
+    history = int(sensors.get("history", 1))
+    if history < 1:
+        raise ValueError(f"sensors.history must be >= 1, got {history}")
+    if history > 1:  # the current observation plus the past ones (Sec. 3.5.2, "+2 past")
+        transforms.append(CatFrames(N=history, dim=-1, in_keys=["observation"], out_keys=["observation"]))
+    return TransformedEnv(base, Compose(*transforms))
+
+
+def make_batched_env(cfg: Mapping, num_envs: int, parallel: bool = False, seed: int | None = None):
+    """``num_envs`` copies of :func:`make_env` in a SerialEnv or ParallelEnv (one client each)."""
+    cfg = _plain(cfg)
+    seed = cfg.get("seed", 0) if seed is None else seed
+    fns = [functools.partial(make_env, cfg, seed + i) for i in range(num_envs)]
+    cls = ParallelEnv if parallel else SerialEnv
+    return cls(num_envs, fns)

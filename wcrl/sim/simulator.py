@@ -1,0 +1,313 @@
+"""The PyBullet wheelchair simulator: one client, one world, one chair (Sec. 3.3).
+
+:class:`WheelchairSim` owns a DIRECT PyBullet client. Per control period (0.05 s, Sec. 4.6.2) it
+ramps the commanded (v, w) toward the target under the acceleration limits, turns it into wheel
+speeds (Eq. 3.17) for velocity-controlled drive motors, runs the finer physics steps, and reads
+the sensors: range sensors (one ``rayTestBatch``), wheel-encoder odometry (Eq. 4.17-4.19), IMU
+(roll, pitch, yaw) and the chassis bumper. It is framework-free (NumPy in, NumPy out); the TorchRL
+env and the gymnasium wrapper are thin adapters over it.
+"""
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from dataclasses import dataclass, fields
+from typing import Any, Mapping
+
+import numpy as np
+import pybullet as pb
+
+from .builder import ROBOT_GROUP, WORLD_GROUP, BuiltWorld, build_world
+from .procedural import ArenaLayout, build_arena_obstacles, sample_arena
+from .robot import RobotParams, cuboid_inertia, wheel_speeds, wheelchair_urdf
+from .sensors import RangeSensorConfig, RayLayout, build_layout
+from .world import Pose2D, World
+
+
+def _from_mapping(cls, cfg: Mapping[str, Any] | None, what: str):
+    cfg = dict(cfg or {})
+    known = {f.name for f in fields(cls)}
+    unknown = sorted(set(cfg) - known)
+    if unknown:
+        raise ValueError(f"unknown {what} option(s) {unknown}; known: {sorted(known)}")
+    return cls(**cfg)
+
+
+@dataclass
+class PhysicsConfig:
+    """Simulation timing. ``control_period`` is the agent's step (20 Hz, Sec. 4.6.2)."""
+
+    time_step: float = 0.005  # physics step, s (10 sub-steps per control period)
+    control_period: float = 0.05
+    solver_iterations: int = 20
+    gravity: float = 9.81
+
+    @classmethod
+    def from_mapping(cls, cfg):
+        out = _from_mapping(cls, cfg, "physics")
+        if not (out.time_step > 0 and out.control_period >= out.time_step and out.solver_iterations >= 1):
+            raise ValueError("physics needs time_step > 0, control_period >= time_step, solver_iterations >= 1")
+        return out
+
+
+@dataclass
+class RandomizationConfig:
+    """Domain randomisation switches (Sec. 4.6.2, THESIS_NOTES 5). All off by default.
+
+    ``mass_range``: chassis mass resampled uniformly from [lo, hi] kg every ``resample_every``
+    episodes, with the inertia recomputed by Eq. 3.16. ``period_jitter_mean``: each control period
+    lasts ``control_period + Exp(mean)`` seconds (0.01 s in the thesis). Sonar noise is the range
+    sensor's ``noise_std`` (the ``randomization=sim2real`` config sets it to 0.015 m).
+    """
+
+    mass_range: tuple[float, float] | None = None
+    resample_every: int = 10
+    period_jitter_mean: float = 0.0
+
+    @classmethod
+    def from_mapping(cls, cfg):
+        out = _from_mapping(cls, cfg, "randomization")
+        if out.mass_range is not None:
+            lo, hi = out.mass_range
+            if not 0 < lo <= hi:
+                raise ValueError(f"randomization.mass_range must be 0 < lo <= hi, got {out.mass_range}")
+            out.mass_range = (float(lo), float(hi))
+        if out.resample_every < 1 or out.period_jitter_mean < 0:
+            raise ValueError("randomization needs resample_every >= 1 and period_jitter_mean >= 0")
+        return out
+
+
+class WheelchairSim:
+    """A chair in a world. ``reset(pose)`` then ``step(action)``; both return a reading dict.
+
+    Reading keys (NumPy, physical units): one array per range sensor group (``sonar``, ``lidar``),
+    ``velocity`` [v, w] from odometry, ``odom_pose`` [x, y, yaw] integrated from the encoders,
+    ``imu`` [roll, pitch, yaw] (pitch positive nose-up), ``true_pose`` [x, y, yaw] ground truth,
+    ``contact`` (chassis bumper), ``dt`` (the control period actually simulated).
+    """
+
+    def __init__(
+        self,
+        world: World,
+        robot: RobotParams | None = None,
+        range_sensors: Mapping[str, RangeSensorConfig] | None = None,
+        physics: PhysicsConfig | None = None,
+        randomization: RandomizationConfig | None = None,
+        seed: int = 0,
+    ):
+        self.world = world
+        self.robot = robot or RobotParams()
+        self.physics = physics or PhysicsConfig()
+        self.randomization = randomization or RandomizationConfig()
+        sensors = dict(range_sensors) if range_sensors is not None else {"sonar": RangeSensorConfig()}
+        if not sensors:
+            raise ValueError("the chair needs at least one range sensor")
+        self.layouts: dict[str, RayLayout] = {n: build_layout(n, c, self.robot) for n, c in sensors.items()}
+        self.rng = np.random.default_rng(seed)
+        self.client = pb.connect(pb.DIRECT)
+        self._closed = False
+        c = self.client
+        pb.setGravity(0, 0, -self.physics.gravity, physicsClientId=c)
+        pb.setPhysicsEngineParameter(fixedTimeStep=self.physics.time_step, numSolverIterations=self.physics.solver_iterations,
+                                     deterministicOverlappingPairs=1, physicsClientId=c)
+        self.built: BuiltWorld = build_world(c, world)
+        self.arena: ArenaLayout | None = None
+        self._load_robot()
+        self._episodes = 0
+        self._state_id = pb.saveState(physicsClientId=c)
+        n_rays = sum(l.n_rays for l in self.layouts.values())
+        self._ray_from_local = np.concatenate([l.origins for l in self.layouts.values()])
+        self._ray_to_local = np.concatenate([l.ends for l in self.layouts.values()])
+        self._ray_slices = {}
+        start = 0
+        for name, l in self.layouts.items():
+            self._ray_slices[name] = slice(start, start + l.n_rays)
+            start += l.n_rays
+        self.n_rays = n_rays
+        self._cmd = np.zeros(2)
+        self.last: dict[str, np.ndarray] = {}
+
+    # ------------------------------------------------------------------ setup
+    def _load_robot(self) -> None:
+        c = self.client
+        fd, path = tempfile.mkstemp(suffix=".urdf")
+        with os.fdopen(fd, "w") as fh:
+            fh.write(wheelchair_urdf(self.robot))
+        try:
+            self.robot_id = pb.loadURDF(path, [0, 0, self.robot.wheel_radius], physicsClientId=c)
+        finally:
+            os.unlink(path)
+        names = {pb.getJointInfo(self.robot_id, j, physicsClientId=c)[1].decode(): j for j in range(pb.getNumJoints(self.robot_id, physicsClientId=c))}
+        self.wheel_joints = [names["left_wheel_joint"], names["right_wheel_joint"]]
+        self.caster_joints = [j for n, j in names.items() if "caster" in n]
+        self.n_joints = len(names)
+        for j in range(-1, self.n_joints):
+            pb.setCollisionFilterGroupMask(self.robot_id, j, ROBOT_GROUP, WORLD_GROUP, physicsClientId=c)
+        for j in self.caster_joints:  # free-rolling casters: no motor
+            pb.setJointMotorControl2(self.robot_id, j, pb.VELOCITY_CONTROL, targetVelocity=0, force=0, physicsClientId=c)
+        for j in self.wheel_joints:
+            pb.changeDynamics(self.robot_id, j, lateralFriction=self.robot.wheel_friction, physicsClientId=c)
+        for j in self.caster_joints:
+            pb.changeDynamics(self.robot_id, j, lateralFriction=self.robot.caster_friction, physicsClientId=c)
+        # base frame (URDF link frame at the axle) vs. PyBullet's base frame (centre of mass)
+        self._com_offset = np.asarray(pb.getDynamicsInfo(self.robot_id, -1, physicsClientId=c)[3])
+        self.chassis_mass = self.robot.chassis_mass
+
+    def set_chassis_mass(self, chassis_mass: float) -> None:
+        """Change the chassis mass and recompute its inertia with Eq. 3.16 (domain randomisation)."""
+        r = self.robot
+        total = chassis_mass + r.user_mass
+        pb.changeDynamics(self.robot_id, -1, mass=total, localInertiaDiagonal=cuboid_inertia(total, r.length, r.width, r.height), physicsClientId=self.client)
+        self.chassis_mass = chassis_mass
+
+    def respawn_arena(self) -> ArenaLayout:
+        """Re-sample the procedural obstacles (shared-control arena, Fig. 4.2)."""
+        spec = self.world.procedural
+        if spec is None:
+            raise RuntimeError(f"world {self.world.name!r} has no procedural obstacles")
+        for body in self.built.procedural_ids:
+            pb.removeBody(body, physicsClientId=self.client)
+        self.arena = sample_arena(spec, self.world, self.robot, self.rng)
+        self.built.procedural_ids = build_arena_obstacles(self.client, self.arena)
+        pb.removeState(self._state_id, physicsClientId=self.client)
+        self._state_id = pb.saveState(physicsClientId=self.client)
+        return self.arena
+
+    # ------------------------------------------------------------------ queries
+    def ground_height(self, x: float, y: float) -> float:
+        hit = pb.rayTest([x, y, 5.0], [x, y, -1.0], physicsClientId=self.client)[0]
+        return hit[3][2] if hit[0] >= 0 else 0.0
+
+    def pose_is_free(self, pose: Pose2D, margin: float = 0.05) -> bool:
+        """Whether the chair placed at ``pose`` touches no obstacle (within ``margin`` metres)."""
+        self._place(pose)
+        for body in self.built.obstacle_ids + self.built.procedural_ids:
+            if pb.getClosestPoints(self.robot_id, body, margin, linkIndexA=-1, physicsClientId=self.client):
+                return False
+        return True
+
+    # ------------------------------------------------------------------ episode
+    def _place(self, pose: Pose2D) -> None:
+        c = self.client
+        z = self.ground_height(pose.x, pose.y) + self.robot.wheel_radius + 0.005
+        orn = pb.getQuaternionFromEuler([0, 0, pose.yaw])
+        rot = np.asarray(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        com = np.array([pose.x, pose.y, z]) + rot @ self._com_offset
+        pb.resetBasePositionAndOrientation(self.robot_id, com.tolist(), orn, physicsClientId=c)
+        pb.resetBaseVelocity(self.robot_id, [0, 0, 0], [0, 0, 0], physicsClientId=c)
+        for j in range(self.n_joints):
+            pb.resetJointState(self.robot_id, j, 0.0, 0.0, physicsClientId=c)
+
+    def reset(self, pose: Pose2D) -> dict[str, np.ndarray]:
+        """Put the chair at rest at ``pose`` (on the ground below it) and read the sensors."""
+        rz = self.randomization
+        if rz.mass_range is not None and self._episodes % rz.resample_every == 0:
+            self.set_chassis_mass(float(self.rng.uniform(*rz.mass_range)))
+        self._episodes += 1
+        pb.restoreState(self._state_id, physicsClientId=self.client)
+        if self.chassis_mass != self.robot.chassis_mass or rz.mass_range is not None:
+            self.set_chassis_mass(self.chassis_mass)
+        self._place(pose)
+        # settle onto the wheels before the first reading
+        for _ in range(4):
+            pb.stepSimulation(physicsClientId=self.client)
+        self._cmd[:] = 0.0
+        self._set_wheels(0.0, 0.0)
+        self._ticks = self._read_ticks()
+        pos, yaw = self._true_pose()
+        self._odom = np.array([pos[0], pos[1], yaw])
+        reading = self._read(dt=self.physics.control_period, d_ticks=np.zeros(2))
+        return reading
+
+    def _set_wheels(self, v: float, w: float) -> None:
+        wl, wr = wheel_speeds(v, w, self.robot)
+        f = self.robot.max_wheel_torque
+        pb.setJointMotorControlArray(self.robot_id, self.wheel_joints, pb.VELOCITY_CONTROL, targetVelocities=[wl, wr], forces=[f, f], physicsClientId=self.client)
+
+    def step(self, action: np.ndarray) -> dict[str, np.ndarray]:
+        """Apply a normalised action (v, w) in [-1, 1]^2 for one control period."""
+        r, ph = self.robot, self.physics
+        target = np.array([action[0] * r.max_linear_speed, action[1] * r.max_angular_speed], dtype=float)
+        period = ph.control_period
+        if self.randomization.period_jitter_mean > 0:
+            period += float(self.rng.exponential(self.randomization.period_jitter_mean))
+        n_sub = max(1, int(round(period / ph.time_step)))
+        max_dv = np.array([r.max_linear_accel, r.max_angular_accel]) * ph.time_step
+        c = self.client
+        for _ in range(n_sub):
+            if not np.array_equal(self._cmd, target):
+                self._cmd += np.clip(target - self._cmd, -max_dv, max_dv)
+                self._set_wheels(self._cmd[0], self._cmd[1])
+            pb.stepSimulation(physicsClientId=c)
+        ticks = self._read_ticks()
+        d_ticks = ticks - self._ticks
+        self._ticks = ticks
+        return self._read(dt=n_sub * ph.time_step, d_ticks=d_ticks)
+
+    # ------------------------------------------------------------------ sensing
+    def _read_ticks(self) -> np.ndarray:
+        states = pb.getJointStates(self.robot_id, self.wheel_joints, physicsClientId=self.client)
+        scale = self.robot.encoder_ticks_per_rev / (2 * math.pi)
+        return np.floor(np.array([states[0][0], states[1][0]]) * scale)
+
+    def _true_pose(self):
+        com, orn = pb.getBasePositionAndOrientation(self.robot_id, physicsClientId=self.client)
+        self._orn = orn
+        self._rot = np.asarray(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        pos = np.asarray(com) - self._rot @ self._com_offset
+        yaw = math.atan2(self._rot[1, 0], self._rot[0, 0])
+        return pos, yaw
+
+    def _read(self, dt: float, d_ticks: np.ndarray) -> dict[str, np.ndarray]:
+        c = self.client
+        pos, yaw = self._true_pose()
+        rot = self._rot
+        # --- range sensors: all rays in one batch, transformed by the chassis pose
+        ray_from = self._ray_from_local @ rot.T + pos
+        ray_to = self._ray_to_local @ rot.T + pos
+        hits = pb.rayTestBatch(ray_from, ray_to, collisionFilterMask=WORLD_GROUP, physicsClientId=c)
+        fractions = np.fromiter((h[2] for h in hits), dtype=float, count=self.n_rays)
+        out: dict[str, np.ndarray] = {}
+        for name, layout in self.layouts.items():
+            cfg = layout.config
+            ranges = layout.reduce(fractions[self._ray_slices[name]])
+            if cfg.noise_std > 0:
+                ranges = ranges + self.rng.normal(0.0, cfg.noise_std, ranges.shape)
+            out[name] = np.clip(ranges, cfg.min_range, cfg.max_range)
+        # --- odometry from encoder ticks (Eq. 4.17-4.19), integrated at the mid-heading
+        r = self.robot
+        m_per_tick = 2 * math.pi * r.wheel_radius / r.encoder_ticks_per_rev  # Eq. 4.17
+        d_xy = m_per_tick / 2 * (d_ticks[1] + d_ticks[0])  # Eq. 4.18
+        d_th = m_per_tick / r.axle_track * (d_ticks[1] - d_ticks[0])  # Eq. 4.19
+        th_mid = self._odom[2] + d_th / 2
+        self._odom += (d_xy * math.cos(th_mid), d_xy * math.sin(th_mid), d_th)
+        self._odom[2] = math.atan2(math.sin(self._odom[2]), math.cos(self._odom[2]))
+        out["velocity"] = np.array([d_xy / dt, d_th / dt])
+        # --- IMU: roll, pitch (nose-up positive), yaw
+        roll, pitch, _ = pb.getEulerFromQuaternion(self._orn)
+        out["imu"] = np.array([roll, -pitch, yaw])
+        out["odom_pose"] = self._odom.copy()
+        out["true_pose"] = np.array([pos[0], pos[1], yaw])
+        out["z"] = np.array([pos[2] - r.wheel_radius])
+        # --- bumper: any chassis contact with something that is not a drivable surface
+        contacts = pb.getContactPoints(bodyA=self.robot_id, linkIndexA=-1, physicsClientId=c)
+        ground = self.built.ground_ids
+        out["contact"] = np.array([any(ct[2] not in ground for ct in contacts)])
+        out["dt"] = np.array([dt])
+        self.last = out
+        return out
+
+    def close(self) -> None:
+        if not self._closed:
+            try:
+                pb.disconnect(physicsClientId=self.client)
+            except pb.error:
+                pass
+            self._closed = True
+
+    def __del__(self):  # pragma: no cover - best effort
+        try:
+            self.close()
+        except Exception:
+            pass

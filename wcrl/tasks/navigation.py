@@ -1,0 +1,222 @@
+"""The navigation task on the simulator (Sec. 3.4.1, 3.5.1; Sec. 4.5.1 for the arena).
+
+Owns what the simulator does not know: the current scenario and subgoal, how episodes start
+(training resets with a random scenario, subgoal and start pose; evaluation resets from a
+scenario's start), the goal terms of the observation (distance and Algorithm 3 heading
+difference), the reward (:mod:`wcrl.tasks.rewards`) and the terminal states:
+
+- crash: chassis bumper contact, or any range reading below ``crash_range`` -> terminated;
+- overturn: |roll| or |pitch| above ``overturn_deg`` -> terminated;
+- last subgoal of the scenario reached -> terminated (success);
+- stuck: moved less than ``stuck_distance`` and turned less than ``stuck_yaw`` over
+  ``stuck_steps`` steps -> truncated (the state is not absorbing, so values bootstrap through it);
+- ``max_steps`` (from the world file unless overridden) -> truncated.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from ..geometry import heading_difference, point_along, polyline_length
+from ..sim.procedural import sample_free_point
+from ..sim.simulator import WheelchairSim
+from ..sim.world import Pose2D, Scenario
+from .rewards import RewardConfig, autonomous_reward, shared_control_reward
+
+
+@dataclass
+class TaskConfig:
+    reset_mode: str = "train"  # train (random scenario/subgoal/start) | eval (scenario start, in order)
+    scenario: str | None = None  # eval: the scenario to run (default: the first)
+    crash_range: float = 0.05  # m from the chassis; a range below it is a crash (THESIS_NOTES 3)
+    overturn_deg: float = 30.0
+    stuck_steps: int = 100
+    stuck_distance: float = 0.05
+    stuck_yaw: float = 0.1
+    max_steps: int | None = None  # None: the world's max_steps
+    pose_source: str = "odometry"  # odometry | ground_truth: pose used for the goal observation
+    start_lateral_jitter: float = 0.15  # m, training start poses
+    start_yaw_jitter_deg: float = 30.0
+    start_goal_clearance: float = 1.0  # m: a training start lies at least this far before its subgoal
+    arena_clearance: float = 0.9  # m: start and goals this far from arena obstacles
+
+    @classmethod
+    def from_mapping(cls, cfg):
+        cfg = dict(cfg or {})
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(cfg) - known)
+        if unknown:
+            raise ValueError(f"unknown task option(s) {unknown}; known: {sorted(known)}")
+        out = cls(**cfg)
+        if out.reset_mode not in ("train", "eval"):
+            raise ValueError(f"unknown reset_mode {out.reset_mode!r}; expected 'train' or 'eval'")
+        if out.pose_source not in ("odometry", "ground_truth"):
+            raise ValueError(f"unknown pose_source {out.pose_source!r}; expected 'odometry' or 'ground_truth'")
+        if out.stuck_steps < 1:
+            raise ValueError("stuck_steps must be >= 1")
+        return out
+
+
+@dataclass
+class StepResult:
+    reward: float
+    terminated: bool
+    truncated: bool
+    goal_reached: bool
+    crash: bool
+    goal: np.ndarray  # [distance, heading difference]
+    clearance: float
+    subgoal_index: int  # current subgoal = subgoals reached so far in an eval episode
+
+
+class NavigationTask:
+    """Subgoal progression, resets, reward and termination over a :class:`WheelchairSim`."""
+
+    def __init__(self, sim: WheelchairSim, task: TaskConfig | None = None, reward: RewardConfig | None = None):
+        self.sim = sim
+        self.world = sim.world
+        self.cfg = task or TaskConfig()
+        self.reward_cfg = reward or RewardConfig()
+        self.rng = sim.rng
+        self.max_steps = self.cfg.max_steps or self.world.max_steps
+        self.range_keys = list(sim.layouts)
+        if self.cfg.scenario is not None:
+            self.world.scenario(self.cfg.scenario)  # raises with the list of names
+        self._train_scenarios = [s for s in self.world.scenarios if s.train] or list(self.world.scenarios)
+        self.scenario: Scenario = self.world.scenarios[0]
+        self.subgoals: list[tuple[float, float]] = list(self.scenario.subgoals)
+        self.index = 0
+        self._episodes = 0
+
+    # ------------------------------------------------------------------ resets
+    def set_scenario(self, name: str | int | None) -> None:
+        """Evaluation scenario for the following resets (``reset_mode='eval'``)."""
+        self.cfg.scenario = None if name is None else self.world.scenario(name).name
+
+    def _sample_train_start(self, scenario: Scenario, k: int) -> Pose2D:
+        path = list(scenario.path)
+        goal = scenario.subgoals[k]
+        # arc-length positions of the subgoals along the reference path
+        def arc_of(p):
+            s, best, best_s = 0.0, math.inf, 0.0
+            for a, b in zip(path[:-1], path[1:]):
+                if math.dist(a, p) < best:
+                    best, best_s = math.dist(a, p), s
+                s += math.dist(a, b)
+            if math.dist(path[-1], p) < best:
+                best_s = s
+            return best_s
+        s_goal = arc_of(goal)
+        s_prev = arc_of(scenario.subgoals[k - 1]) if k > 0 else 0.0
+        if k > 0 and s_prev >= s_goal:  # a path that revisits a point: search after the previous goal
+            s_prev = 0.0
+        lo, hi = s_prev, max(s_prev, s_goal - self.cfg.start_goal_clearance)
+        for _ in range(20):
+            s = float(self.rng.uniform(lo, hi)) if hi > lo else lo
+            x, y, tangent = point_along(path, s)
+            lateral = float(self.rng.uniform(-1, 1)) * self.cfg.start_lateral_jitter
+            yaw = tangent + math.radians(float(self.rng.uniform(-1, 1)) * self.cfg.start_yaw_jitter_deg)
+            pose = Pose2D(x - math.sin(tangent) * lateral, y + math.cos(tangent) * lateral, yaw)
+            if self.sim.pose_is_free(pose):
+                return pose
+        if k == 0:
+            return scenario.start
+        x, y, tangent = point_along(path, s_prev)
+        return Pose2D(x, y, tangent)
+
+    def _arena_episode(self) -> tuple[Scenario, Pose2D]:
+        spec = self.world.procedural
+        if self.sim.arena is None or self._episodes % spec.respawn_every == 0:
+            self.sim.respawn_arena()
+        arena = self.sim.arena
+        c = self.cfg.arena_clearance
+        sx, sy = sample_free_point(spec, arena, c, self.rng)
+        goals = []
+        for _ in range(spec.n_goals):
+            goals.append(sample_free_point(spec, arena, c, self.rng, avoid=[(sx, sy)] + goals, min_distance=spec.goal_min_distance))
+        yaw = float(self.rng.uniform(-math.pi, math.pi))
+        start = Pose2D(sx, sy, yaw)
+        return Scenario("arena", start, tuple(goals), ((sx, sy),) + tuple(goals), ()), start
+
+    def reset(self) -> dict[str, np.ndarray]:
+        """Start an episode; returns the simulator's reading (the task state is updated)."""
+        if self.world.procedural is not None:
+            scenario, pose = self._arena_episode()
+            k = 0
+        elif self.cfg.reset_mode == "train":
+            scenario = self._train_scenarios[int(self.rng.integers(len(self._train_scenarios)))]
+            k = int(self.rng.integers(len(scenario.subgoals)))
+            pose = self._sample_train_start(scenario, k)
+        else:
+            scenario = self.world.scenario(self.cfg.scenario) if self.cfg.scenario else self.world.scenarios[0]
+            k, pose = 0, scenario.start
+        self._episodes += 1
+        self.scenario, self.subgoals, self.index = scenario, list(scenario.subgoals), k
+        reading = self.sim.reset(pose)
+        self.steps = 0
+        self._history = deque(maxlen=self.cfg.stuck_steps + 1)
+        self._history.append(reading["true_pose"].copy())
+        d = self._true_distance(reading)
+        self._prev_d = d
+        self._window = deque([d], maxlen=self.reward_cfg.d_min_window + 1)
+        self.goal_obs = self._goal_obs(reading)
+        return reading
+
+    # ------------------------------------------------------------------ per step
+    @property
+    def current_goal(self) -> tuple[float, float]:
+        return self.subgoals[min(self.index, len(self.subgoals) - 1)]
+
+    def _true_distance(self, reading) -> float:
+        g = self.current_goal
+        p = reading["true_pose"]
+        return math.hypot(g[0] - p[0], g[1] - p[1])
+
+    def _goal_obs(self, reading) -> np.ndarray:
+        p = reading["odom_pose"] if self.cfg.pose_source == "odometry" else reading["true_pose"]
+        g = self.current_goal
+        bearing = math.atan2(g[1] - p[1], g[0] - p[0])
+        return np.array([math.hypot(g[0] - p[0], g[1] - p[1]), heading_difference(bearing, float(p[2]))])
+
+    def min_range(self, reading) -> float:
+        return min(float(reading[k].min()) for k in self.range_keys)
+
+    def step(self, reading: dict[str, np.ndarray]) -> StepResult:
+        cfg, rcfg = self.cfg, self.reward_cfg
+        self.steps += 1
+        d = self._true_distance(reading)
+        delta_d = d - self._prev_d
+        self._window.append(d)
+        window = d - self._window[0] if len(self._window) == self._window.maxlen else None
+        clearance = self.min_range(reading)
+        roll, pitch = float(reading["imu"][0]), float(reading["imu"][1])
+        overturn = max(abs(roll), abs(pitch)) > math.radians(cfg.overturn_deg)
+        crash = bool(reading["contact"][0]) or clearance < cfg.crash_range
+        goal_reached = (not crash) and d < self.world.goal_radius
+        if rcfg.mode == "autonomous":
+            reward = autonomous_reward(delta_d, window, clearance, goal_reached, crash or overturn, rcfg)
+        else:
+            v_norm = float(reading["velocity"][0]) / self.sim.robot.max_linear_speed
+            reward = shared_control_reward(clearance, v_norm, crash or overturn, rcfg)
+        finished = False
+        if goal_reached:
+            self.index += 1
+            finished = self.index >= len(self.subgoals)
+            if not finished:  # new goal: restart the progress terms
+                d = self._true_distance(reading)
+                self._window = deque([d], maxlen=rcfg.d_min_window + 1)
+        self._prev_d = d
+        self._history.append(reading["true_pose"].copy())
+        stuck = False
+        if len(self._history) == self._history.maxlen:
+            old, new = self._history[0], self._history[-1]
+            moved = math.hypot(new[0] - old[0], new[1] - old[1])
+            turned = abs(math.atan2(math.sin(new[2] - old[2]), math.cos(new[2] - old[2])))
+            stuck = moved < cfg.stuck_distance and turned < cfg.stuck_yaw
+        terminated = crash or overturn or finished
+        truncated = (not terminated) and (stuck or self.steps >= self.max_steps)
+        self.goal_obs = self._goal_obs(reading)
+        return StepResult(reward, terminated, truncated, goal_reached, crash, self.goal_obs, clearance, self.index)
