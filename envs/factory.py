@@ -3,7 +3,8 @@
 ``make_env(cfg)`` reads the groups of ``conf/``: ``world``, ``robot``, ``sensors`` (range sensors,
 the observation entries and the history length), ``physics``, ``randomization`` and ``task``
 (task and reward settings). It returns ``TransformedEnv(WheelchairEnv, ObservationAssembler
-[+ CatFrames])``. ``make_batched_env`` wraps it in a ``SerialEnv`` or ``ParallelEnv`` (one
+[+ CatFrames])``. ``make_env(cfg, num_envs=N)`` batches N chairs natively in one
+process; ``make_batched_env`` wraps unbatched envs in a ``SerialEnv`` or ``ParallelEnv`` (one
 PyBullet client per worker), seeding worker ``i`` with ``seed + i``.
 """
 from __future__ import annotations
@@ -28,7 +29,7 @@ def _plain(cfg: Any) -> Any:
     return cfg
 
 
-def make_base_env(cfg: Mapping, seed: int | None = None) -> WheelchairEnv:
+def make_base_env(cfg: Mapping, seed: int | None = None, num_envs: int | None = None) -> WheelchairEnv:
     cfg = _plain(cfg)
     world = cfg.get("world", {}) or {}
     name = world.get("name", "wst_train") if isinstance(world, Mapping) else world
@@ -45,13 +46,16 @@ def make_base_env(cfg: Mapping, seed: int | None = None) -> WheelchairEnv:
         task=task,
         reward=cfg.get("task", {}).get("reward"),
         seed=cfg.get("seed", 0) if seed is None else seed,
+        num_envs=num_envs,
     )
 
 
-def make_env(cfg: Mapping, seed: int | None = None) -> TransformedEnv:
-    """The env with its observation assembled as configured in ``cfg.sensors``."""
+def make_env(cfg: Mapping, seed: int | None = None, num_envs: int | None = None) -> TransformedEnv:
+    """The env with its observation assembled as configured in ``cfg.sensors``.
+
+    ``num_envs`` chairs in one natively batched env (see :class:`WheelchairEnv`), or None."""
     cfg = _plain(cfg)
-    base = make_base_env(cfg, seed)
+    base = make_base_env(cfg, seed, num_envs)
     sensors = cfg.get("sensors", {}) or {}
     entries = sensors.get("observation")
     if not entries:

@@ -90,6 +90,11 @@ class ObservationAssembler(Transform):
         return sum(self._sizes)
 
     def _assemble(self, td: TensorDictBase) -> torch.Tensor:
+        if self._sizes is None:  # used before the env's specs were read
+            parent = self.parent
+            if parent is None:
+                raise RuntimeError("ObservationAssembler must be attached to an env (TransformedEnv)")
+            self._build(parent.observation_spec)
         parts = []
         for e, idx in zip(self.entries, self._index):
             x = td.get(e.key)

@@ -22,8 +22,15 @@ Keys (unbatched shapes)::
 
 Action: ``action`` [2] in [-1, 1] (v, w), scaled to 0.67 m/s and 1.3 rad/s. Out-of-range values are
 clipped to [-1, 1] (documented behaviour); a NaN or infinite action raises ``ValueError``.
+
+``num_envs=N`` makes the env natively batched (batch size [N]): N chairs, one PyBullet client
+each, stepped in turn in this process and returned as one TensorDict. TorchRL's per-step cost is
+then paid once per N chairs (scripts/bench_env.py); partial resets follow TorchRL's ``"_reset"``
+convention. ``SerialEnv`` / ``ParallelEnv`` over unbatched envs work as well.
 """
 from __future__ import annotations
+
+import dataclasses
 
 from typing import Mapping
 
@@ -44,13 +51,15 @@ _F32 = torch.float32
 
 
 class WheelchairEnv(EnvBase):
-    """A single (unbatched) wheelchair env with one PyBullet client of its own.
+    """Wheelchair env: one chair (batch size []) or ``num_envs`` chairs (batch size [N]).
 
     Args:
         world: a :class:`World`, a shipped world name (``"wst_train"``) or a path to a world file.
         robot, range_sensors, physics, randomization, task, reward: the configs (dataclasses or
             mappings, as in ``conf/``); ``range_sensors`` maps a key name to its sensor config.
-        seed: seeds the simulator's generator (resets, noise, randomisation).
+        seed: seeds the simulators' generators (resets, noise, randomisation); chair ``i`` of a
+            batched env draws from ``SeedSequence(seed).spawn(N)[i]``.
+        num_envs: None for an unbatched env, or the number of chairs of a batched one.
     """
 
     batch_locked = True
@@ -65,9 +74,13 @@ class WheelchairEnv(EnvBase):
         task: TaskConfig | Mapping | None = None,
         reward: RewardConfig | Mapping | None = None,
         seed: int | None = None,
+        num_envs: int | None = None,
         device: str | torch.device = "cpu",
     ):
-        super().__init__(device=device, batch_size=torch.Size([]))
+        if num_envs is not None and num_envs < 1:
+            raise ValueError(f"num_envs must be >= 1 or None, got {num_envs}")
+        super().__init__(device=device, batch_size=torch.Size([]) if num_envs is None else torch.Size([num_envs]))
+        self.num_envs = 1 if num_envs is None else num_envs
         world = world if isinstance(world, World) else load_world(world)
         robot = robot if isinstance(robot, RobotParams) else RobotParams.from_mapping(robot)
         sensors = {"sonar": RangeSensorConfig()} if range_sensors is None else {
@@ -80,97 +93,128 @@ class WheelchairEnv(EnvBase):
         randomization = randomization if isinstance(randomization, RandomizationConfig) else RandomizationConfig.from_mapping(randomization)
         task = task if isinstance(task, TaskConfig) else TaskConfig.from_mapping(task)
         reward = reward if isinstance(reward, RewardConfig) else RewardConfig.from_mapping(reward)
-        self.sim = WheelchairSim(world, robot, sensors, physics, randomization, seed=0 if seed is None else seed)
-        self.task = NavigationTask(self.sim, task, reward)
+        self.sims = [WheelchairSim(world, robot, sensors, physics, randomization, seed=0) for _ in range(self.num_envs)]
+        self.tasks = [NavigationTask(sim, dataclasses.replace(task), reward) for sim in self.sims]
+        self.sim, self.task = self.sims[0], self.tasks[0]
         self.range_keys = list(sensors)
+        self._last: list[tuple] = [None] * self.num_envs
         self._make_specs()
-        if seed is not None:
-            self.set_seed(seed)
+        self.set_seed(0 if seed is None else seed)
 
     # ------------------------------------------------------------------ specs
     def _make_specs(self) -> None:
-        sim = self.sim
-        r = sim.robot
+        sim, b, dev = self.sim, tuple(self.batch_size), self.device
         obs = {}
         for name, layout in sim.layouts.items():
             c = layout.config
-            obs[name] = Bounded(c.min_range, c.max_range, shape=(layout.n_readings,), dtype=_F32, device=self.device)
-        obs["velocity"] = Unbounded(shape=(2,), dtype=_F32, device=self.device)
-        obs["goal"] = Unbounded(shape=(2,), dtype=_F32, device=self.device)
-        obs["imu"] = Bounded(-np.pi, np.pi, shape=(3,), dtype=_F32, device=self.device)
-        obs["pose"] = Unbounded(shape=(3,), dtype=_F32, device=self.device)
-        obs["true_pose"] = Unbounded(shape=(3,), dtype=_F32, device=self.device)
-        obs["contact"] = Categorical(2, shape=(1,), dtype=torch.bool, device=self.device)
+            obs[name] = Bounded(c.min_range, c.max_range, shape=(*b, layout.n_readings), dtype=_F32, device=dev)
+        obs["velocity"] = Unbounded(shape=(*b, 2), dtype=_F32, device=dev)
+        obs["goal"] = Unbounded(shape=(*b, 2), dtype=_F32, device=dev)
+        obs["imu"] = Bounded(-np.pi, np.pi, shape=(*b, 3), dtype=_F32, device=dev)
+        obs["pose"] = Unbounded(shape=(*b, 3), dtype=_F32, device=dev)
+        obs["true_pose"] = Unbounded(shape=(*b, 3), dtype=_F32, device=dev)
+        obs["contact"] = Categorical(2, shape=(*b, 1), dtype=torch.bool, device=dev)
         max_range = max(l.config.max_range for l in sim.layouts.values())
-        obs["clearance"] = Bounded(0.0, max_range, shape=(1,), dtype=_F32, device=self.device)
-        obs["goal_reached"] = Categorical(2, shape=(1,), dtype=torch.bool, device=self.device)
-        obs["subgoal_index"] = Unbounded(shape=(1,), dtype=torch.int64, device=self.device)
-        obs["crash"] = Categorical(2, shape=(1,), dtype=torch.bool, device=self.device)
-        self.observation_spec = Composite(obs, shape=())
-        self.action_spec = Bounded(-1.0, 1.0, shape=(2,), dtype=_F32, device=self.device)
-        self.reward_spec = Unbounded(shape=(1,), dtype=_F32, device=self.device)
+        obs["clearance"] = Bounded(0.0, max_range, shape=(*b, 1), dtype=_F32, device=dev)
+        obs["goal_reached"] = Categorical(2, shape=(*b, 1), dtype=torch.bool, device=dev)
+        obs["subgoal_index"] = Unbounded(shape=(*b, 1), dtype=torch.int64, device=dev)
+        obs["crash"] = Categorical(2, shape=(*b, 1), dtype=torch.bool, device=dev)
+        self.observation_spec = Composite(obs, shape=b)
+        self.action_spec = Bounded(-1.0, 1.0, shape=(*b, 2), dtype=_F32, device=dev)
+        self.reward_spec = Unbounded(shape=(*b, 1), dtype=_F32, device=dev)
         self.done_spec = Composite(
-            done=Categorical(2, shape=(1,), dtype=torch.bool, device=self.device),
-            terminated=Categorical(2, shape=(1,), dtype=torch.bool, device=self.device),
-            truncated=Categorical(2, shape=(1,), dtype=torch.bool, device=self.device),
-            shape=(),
+            done=Categorical(2, shape=(*b, 1), dtype=torch.bool, device=dev),
+            terminated=Categorical(2, shape=(*b, 1), dtype=torch.bool, device=dev),
+            truncated=Categorical(2, shape=(*b, 1), dtype=torch.bool, device=dev),
+            shape=b,
         )
-        self.r_max = (r.max_linear_speed, r.max_angular_speed)
 
     # ------------------------------------------------------------------ core
-    def _observation(self, reading: dict[str, np.ndarray], goal: np.ndarray, clearance: float, goal_reached: bool, index: int, crash: bool) -> dict:
-        out = {k: torch.from_numpy(reading[k].astype(np.float32)) for k in self.range_keys}
-        # one float32 buffer, split into views: cheaper than one tensor per key
-        flat = np.concatenate([reading["velocity"], goal, reading["imu"], reading["odom_pose"], reading["true_pose"], (clearance,)]).astype(np.float32)
-        t = torch.from_numpy(flat)
-        out["velocity"], out["goal"], out["imu"] = t[0:2], t[2:4], t[4:7]
-        out["pose"], out["true_pose"], out["clearance"] = t[7:10], t[10:13], t[13:14]
-        out["contact"] = torch.tensor([bool(reading["contact"][0])])
-        out["goal_reached"] = torch.tensor([goal_reached])
-        out["subgoal_index"] = torch.tensor([index], dtype=torch.int64)
-        out["crash"] = torch.tensor([crash])
-        return out
+    def _output(self, rows: list[tuple]) -> TensorDictBase:
+        """One TensorDict from the chairs' rows ``(reading, goal, goal_reached, index, crash,
+        reward, terminated, truncated)``. The float, bool and int entries are views of one buffer
+        each: three tensor constructions per step, whatever the number of keys and chairs."""
+        f = np.empty((len(rows), 15), dtype=np.float32)
+        b = np.empty((len(rows), 6), dtype=bool)
+        idx = np.empty((len(rows), 1), dtype=np.int64)
+        ranges = {k: np.empty((len(rows), self.sim.layouts[k].n_readings), dtype=np.float32) for k in self.range_keys}
+        for i, (rd, goal, reached, index, crash, reward, term, trunc) in enumerate(rows):
+            row = f[i]
+            row[0:2] = rd["velocity"]
+            row[2:4] = goal
+            row[4:7] = rd["imu"]
+            row[7:10] = rd["odom_pose"]
+            row[10:13] = rd["true_pose"]
+            row[13] = rd["clearance"][0]
+            row[14] = reward
+            b[i] = (rd["contact"][0], reached, crash, term, trunc, term or trunc)
+            idx[i, 0] = index
+            for k, arr in ranges.items():
+                arr[i] = rd[k]
+        ft, bt, it = torch.from_numpy(f), torch.from_numpy(b), torch.from_numpy(idx)
+        out = {k: torch.from_numpy(v) for k, v in ranges.items()}
+        out.update(
+            velocity=ft[:, 0:2], goal=ft[:, 2:4], imu=ft[:, 4:7], pose=ft[:, 7:10], true_pose=ft[:, 10:13],
+            clearance=ft[:, 13:14], reward=ft[:, 14:15], contact=bt[:, 0:1], goal_reached=bt[:, 1:2],
+            crash=bt[:, 2:3], terminated=bt[:, 3:4], truncated=bt[:, 4:5], done=bt[:, 5:6], subgoal_index=it,
+        )
+        if not self.batch_size:  # unbatched: drop the leading dim
+            out = {k: v[0] for k, v in out.items()}
+        return TensorDict._new_unsafe(out, batch_size=self.batch_size, device=self.device)
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
-        reading = self.task.reset()
-        out = self._observation(reading, self.task.goal_obs, self.task.min_range(reading), False, self.task.index, False)
-        false = torch.zeros(1, dtype=torch.bool)
-        out["done"], out["terminated"], out["truncated"] = false, false.clone(), false.clone()
-        return TensorDict._new_unsafe(out, batch_size=torch.Size([]))
+        mask = None
+        if tensordict is not None and self.batch_size and "_reset" in tensordict.keys():
+            mask = tensordict.get("_reset").reshape(-1).tolist()
+        rows = []
+        for i, task in enumerate(self.tasks):
+            if mask is None or mask[i] or self._last[i] is None:
+                reading = task.reset()
+                self._last[i] = (reading, task.goal_obs, False, task.index, False)
+            rows.append(self._last[i] + (0.0, False, False))
+        td = self._output(rows)
+        del td["reward"]
+        return td
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get("action")
-        a = action.detach().cpu().numpy().astype(np.float64, copy=False).reshape(-1)
-        if a.shape != (2,):
-            raise ValueError(f"action must have 2 values (v, w), got shape {tuple(action.shape)}")
+        a = action.detach().cpu().numpy().reshape(self.num_envs, -1)
+        if a.shape[1] != 2:
+            raise ValueError(f"action must have 2 values (v, w) per chair, got shape {tuple(action.shape)}")
         if not np.isfinite(a).all():
             raise ValueError(f"action contains NaN or inf: {a.tolist()}")
         a = np.clip(a, -1.0, 1.0)  # documented: out-of-range actions are clipped
-        reading = self.sim.step(a)
-        res = self.task.step(reading)
-        out = self._observation(reading, res.goal, res.clearance, res.goal_reached, res.subgoal_index, res.crash)
-        out["reward"] = torch.tensor([res.reward], dtype=_F32)
-        out["terminated"] = torch.tensor([res.terminated])
-        out["truncated"] = torch.tensor([res.truncated])
-        out["done"] = torch.tensor([res.terminated or res.truncated])
-        return TensorDict._new_unsafe(out, batch_size=torch.Size([]))
+        rows = []
+        for i, (sim, task) in enumerate(zip(self.sims, self.tasks)):
+            reading = sim.step(a[i])
+            res = task.step(reading)
+            self._last[i] = (reading, res.goal, res.goal_reached, res.subgoal_index, res.crash)
+            rows.append(self._last[i] + (res.reward, res.terminated, res.truncated))
+        return self._output(rows)
 
     def _set_seed(self, seed: int | None) -> None:
-        self.sim.rng = np.random.default_rng(seed)
-        self.task.rng = self.sim.rng
-        self.task._episodes = 0
-        self.sim._episodes = 0
+        if self.batch_size:
+            seqs = np.random.SeedSequence(seed).spawn(self.num_envs)
+        else:
+            seqs = [seed]
+        for sim, task, sq in zip(self.sims, self.tasks, seqs):
+            sim.rng = np.random.default_rng(sq)
+            task.rng = sim.rng
+            task._episodes = 0
+            sim._episodes = 0
 
     def set_scenario(self, name: str | int | None) -> None:
         """Evaluation scenario for the next resets (with ``task.reset_mode='eval'``)."""
-        self.task.set_scenario(name)
+        for task in self.tasks:
+            task.set_scenario(name)
 
     @property
     def world(self) -> World:
         return self.sim.world
 
     def close(self, *, raise_if_closed: bool = True) -> None:
-        self.sim.close()
+        for sim in self.sims:
+            sim.close()
         try:
             super().close(raise_if_closed=raise_if_closed)
         except TypeError:  # older signature

@@ -57,6 +57,33 @@ def add_cylinder(client: int, cyl: Cylinder, visual: bool = True) -> int:
     return _static_body(client, col, vis, (cyl.center[0], cyl.center[1], cyl.height / 2))
 
 
+def add_compound(client: int, boxes: list[Box], cylinders: list[Cylinder] = ()) -> int | None:
+    """All ``boxes`` and ``cylinders`` as one static body with a compound collision shape.
+
+    One body instead of dozens keeps the broadphase small: physics steps and sonar rays are
+    cheaper (scripts/bench_env.py). Returns None when there is nothing to build.
+    """
+    if not boxes and not cylinders:
+        return None
+    types, half, radii, lengths, pos, orn = [], [], [], [], [], []
+    for b in boxes:
+        types.append(pb.GEOM_BOX)
+        half.append([s / 2 for s in b.size])
+        radii.append(0.0)
+        lengths.append(0.0)
+        pos.append([b.center[0], b.center[1], b.z + b.size[2] / 2])
+        orn.append(_quat_yaw(b.yaw))
+    for c in cylinders:
+        types.append(pb.GEOM_CYLINDER)
+        half.append([0.0, 0.0, 0.0])
+        radii.append(c.radius)
+        lengths.append(c.height)
+        pos.append([c.center[0], c.center[1], c.height / 2])
+        orn.append((0.0, 0.0, 0.0, 1.0))
+    col = pb.createCollisionShapeArray(types, radii=radii, halfExtents=half, lengths=lengths, collisionFramePositions=pos, collisionFrameOrientations=orn, physicsClientId=client)
+    return _static_body(client, col, -1, (0, 0, 0))
+
+
 def ramp_vertices(ramp: Ramp) -> np.ndarray:
     """The 8 corners of a ramp wedge (floor to its sloped top), in world coordinates."""
     (x0, y0), (x1, y1) = ramp.start, ramp.end
@@ -104,13 +131,17 @@ def build_world(client: int, world: World, visual: bool = False) -> BuiltWorld:
     slab = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=client)
     floor = _static_body(client, slab, -1, ((x0 + x1) / 2, (y0 + y1) / 2, -0.5))
     built = BuiltWorld(floor_id=floor, ground_ids={floor})
-    for wall in world.walls:
-        built.obstacle_ids.append(add_box(client, wall_box(wall), visual))
+    obstacles = [wall_box(w) for w in world.walls] + [b for b in world.boxes if b.kind != "platform"]
+    if visual:  # one body each, with visual shapes (GUI debugging)
+        built.obstacle_ids += [add_box(client, b, True) for b in obstacles]
+        built.obstacle_ids += [add_cylinder(client, c, True) for c in world.cylinders]
+    else:
+        body = add_compound(client, obstacles, list(world.cylinders))
+        if body is not None:
+            built.obstacle_ids.append(body)
     for box in world.boxes:
-        body = add_box(client, box, visual)
-        (built.ground_ids.add(body) if box.kind == "platform" else built.obstacle_ids.append(body))
-    for cyl in world.cylinders:
-        built.obstacle_ids.append(add_cylinder(client, cyl, visual))
+        if box.kind == "platform":
+            built.ground_ids.add(add_box(client, box, visual))
     for ramp in world.ramps:
         built.ground_ids.add(add_ramp(client, ramp, visual))
     for body in built.ground_ids:

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .builder import add_box, add_cylinder
+from .builder import add_compound
 from .robot import RobotParams
 from .world import Box, Cylinder, ProceduralSpec, World
 
@@ -63,7 +63,8 @@ def sample_arena(spec: ProceduralSpec, world: World, robot: RobotParams, rng: np
 
 
 def build_arena_obstacles(client: int, layout: ArenaLayout) -> list[int]:
-    return [add_box(client, b) for b in layout.boxes] + [add_cylinder(client, c) for c in layout.cylinders]
+    body = add_compound(client, layout.boxes, layout.cylinders)
+    return [] if body is None else [body]
 
 
 def sample_free_point(spec: ProceduralSpec, layout: ArenaLayout, clearance: float, rng: np.random.Generator, avoid=(), min_distance: float = 0.0, max_tries: int = 500):

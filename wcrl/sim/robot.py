@@ -34,6 +34,7 @@ class RobotParams:
     wheel_width: float = 0.08
     wheel_mass: float = 5.0
     axle_track: float = 0.56  #: distance d between the drive wheels (Eq. 3.17)
+    caster_model: str = "ball"  #: ball (frictionless sphere, free in every direction) | swivel (fork + wheel)
     caster_radius: float = 0.10
     caster_x: float = 0.62  #: swivel axis position ahead of the drive axle
     caster_y: float = 0.22  #: swivel axis lateral offset
@@ -72,8 +73,12 @@ class RobotParams:
         return params
 
     def validate(self) -> None:
+        if self.caster_model not in ("ball", "swivel"):
+            raise ValueError(f"unknown caster_model {self.caster_model!r}; expected 'ball' or 'swivel'")
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name == "caster_model":
+                continue
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 if not (f.name == "caster_trail" and value == 0):
                     raise ValueError(f"robot parameter {f.name}={value!r} must be a positive number")
@@ -124,7 +129,12 @@ def _wheel_link(name: str, mass: float, radius: float, width: float, color: str)
 
 
 def wheelchair_urdf(params: RobotParams) -> str:
-    """The chair as a URDF string: chassis base link, two driven rear wheels, two swivel casters."""
+    """The chair as a URDF string: chassis base link, two driven rear wheels, two front casters.
+
+    ``caster_model="swivel"`` builds each caster as the real mechanism (a swivel joint about z with
+    trail, then a free wheel joint); ``"ball"`` (the default) as a frictionless sphere, which rolls
+    freely in every direction at half the simulation cost (scripts/bench_env.py).
+    """
     p = params
     cx, _, cz = p.chassis_center
     com = (cx * 0.6, 0.0, cz)  # mass biased over the drive axle (batteries, seated user)
@@ -144,6 +154,20 @@ def wheelchair_urdf(params: RobotParams) -> str:
             f'<child link="{side}_wheel"/><origin xyz="0 {sign * p.axle_track / 2} 0"/>'
             '<axis xyz="0 1 0"/></joint>'
         )
+        if p.caster_model == "ball":
+            # A frictionless sphere fixed under the footrest: free to roll in every direction, like
+            # a caster that has already swivelled. Half the physics cost of the swivel chain.
+            sphere = f'<geometry><sphere radius="{p.caster_radius}"/></geometry>'
+            parts.append(
+                f'<link name="{side}_caster_wheel">{_inertial(p.caster_mass, (1e-3, 1e-3, 1e-3))}'
+                f'<visual>{sphere}<material name="tyre"/></visual><collision>{sphere}</collision></link>'
+            )
+            parts.append(
+                f'<joint name="{side}_caster_mount" type="fixed"><parent link="chassis"/>'
+                f'<child link="{side}_caster_wheel"/>'
+                f'<origin xyz="{p.caster_x - p.caster_trail} {sign * p.caster_y} {p.caster_radius - p.wheel_radius}"/></joint>'
+            )
+            continue
         fork_mass = 0.2 * p.caster_mass
         parts.append(
             f'<link name="{side}_caster_fork">'

@@ -10,8 +10,10 @@ env and the gymnasium wrapper are thin adapters over it.
 from __future__ import annotations
 
 import math
+import operator
 import os
 import tempfile
+import time
 from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
@@ -38,7 +40,7 @@ def _from_mapping(cls, cfg: Mapping[str, Any] | None, what: str):
 class PhysicsConfig:
     """Simulation timing. ``control_period`` is the agent's step (20 Hz, Sec. 4.6.2)."""
 
-    time_step: float = 0.005  # physics step, s (10 sub-steps per control period)
+    time_step: float = 0.01  # physics step, s (5 sub-steps per control period)
     control_period: float = 0.05
     solver_iterations: int = 20
     gravity: float = 9.81
@@ -78,13 +80,17 @@ class RandomizationConfig:
         return out
 
 
+_HIT_FRACTION = operator.itemgetter(2)  # rayTestBatch result: (body, link, fraction, position, normal)
+
+
 class WheelchairSim:
     """A chair in a world. ``reset(pose)`` then ``step(action)``; both return a reading dict.
 
     Reading keys (NumPy, physical units): one array per range sensor group (``sonar``, ``lidar``),
     ``velocity`` [v, w] from odometry, ``odom_pose`` [x, y, yaw] integrated from the encoders,
     ``imu`` [roll, pitch, yaw] (pitch positive nose-up), ``true_pose`` [x, y, yaw] ground truth,
-    ``contact`` (chassis bumper), ``dt`` (the control period actually simulated).
+    ``contact`` (chassis bumper), ``clearance`` (smallest range reading of any sensor), ``z``
+    (height of the axle above the floor), ``dt`` (the control period actually simulated).
     """
 
     def __init__(
@@ -125,8 +131,15 @@ class WheelchairSim:
             self._ray_slices[name] = slice(start, start + l.n_rays)
             start += l.n_rays
         self.n_rays = n_rays
-        self._cmd = np.zeros(2)
+        # rays are cast in the chassis's PyBullet frame (its centre of mass): constant arrays, so
+        # no per-step transform (rayTestBatch's parentObjectUniqueId)
+        self._ray_from_com = np.ascontiguousarray(self._ray_from_local - self._com_offset)
+        self._ray_to_com = np.ascontiguousarray(self._ray_to_local - self._com_offset)
+        self._cmd = [0.0, 0.0]
         self.last: dict[str, np.ndarray] = {}
+        #: set to a dict to accumulate seconds spent in stepSimulation ("physics") and
+        #: rayTestBatch ("rays") (scripts/bench_env.py); None (default) costs nothing
+        self.profile: dict[str, float] | None = None
 
     # ------------------------------------------------------------------ setup
     def _load_robot(self) -> None:
@@ -140,18 +153,22 @@ class WheelchairSim:
             os.unlink(path)
         names = {pb.getJointInfo(self.robot_id, j, physicsClientId=c)[1].decode(): j for j in range(pb.getNumJoints(self.robot_id, physicsClientId=c))}
         self.wheel_joints = [names["left_wheel_joint"], names["right_wheel_joint"]]
+        # joint index == child link index: the caster joints also address the caster links
         self.caster_joints = [j for n, j in names.items() if "caster" in n]
         self.n_joints = len(names)
         for j in range(-1, self.n_joints):
             pb.setCollisionFilterGroupMask(self.robot_id, j, ROBOT_GROUP, WORLD_GROUP, physicsClientId=c)
-        for j in self.caster_joints:  # free-rolling casters: no motor
-            pb.setJointMotorControl2(self.robot_id, j, pb.VELOCITY_CONTROL, targetVelocity=0, force=0, physicsClientId=c)
+        ball = self.robot.caster_model == "ball"
+        for j in self.caster_joints:
+            if not ball:  # free-rolling swivel and wheel joints: disable the default motors
+                pb.setJointMotorControl2(self.robot_id, j, pb.VELOCITY_CONTROL, targetVelocity=0, force=0, physicsClientId=c)
+            friction = 0.0 if ball else self.robot.caster_friction
+            pb.changeDynamics(self.robot_id, j, lateralFriction=friction, physicsClientId=c)
         for j in self.wheel_joints:
             pb.changeDynamics(self.robot_id, j, lateralFriction=self.robot.wheel_friction, physicsClientId=c)
-        for j in self.caster_joints:
-            pb.changeDynamics(self.robot_id, j, lateralFriction=self.robot.caster_friction, physicsClientId=c)
         # base frame (URDF link frame at the axle) vs. PyBullet's base frame (centre of mass)
         self._com_offset = np.asarray(pb.getDynamicsInfo(self.robot_id, -1, physicsClientId=c)[3])
+        self._com_offset_t = tuple(float(v) for v in self._com_offset)
         self.chassis_mass = self.robot.chassis_mass
 
     def set_chassis_mass(self, chassis_mass: float) -> None:
@@ -212,12 +229,12 @@ class WheelchairSim:
         # settle onto the wheels before the first reading
         for _ in range(4):
             pb.stepSimulation(physicsClientId=self.client)
-        self._cmd[:] = 0.0
+        self._cmd = [0.0, 0.0]
         self._set_wheels(0.0, 0.0)
         self._ticks = self._read_ticks()
         pos, yaw = self._true_pose()
-        self._odom = np.array([pos[0], pos[1], yaw])
-        reading = self._read(dt=self.physics.control_period, d_ticks=np.zeros(2))
+        self._odom = (float(pos[0]), float(pos[1]), yaw)
+        reading = self._read(dt=self.physics.control_period, d_ticks=(0, 0))
         return reading
 
     def _set_wheels(self, v: float, w: float) -> None:
@@ -225,75 +242,100 @@ class WheelchairSim:
         f = self.robot.max_wheel_torque
         pb.setJointMotorControlArray(self.robot_id, self.wheel_joints, pb.VELOCITY_CONTROL, targetVelocities=[wl, wr], forces=[f, f], physicsClientId=self.client)
 
-    def step(self, action: np.ndarray) -> dict[str, np.ndarray]:
-        """Apply a normalised action (v, w) in [-1, 1]^2 for one control period."""
+    def step(self, action) -> dict[str, np.ndarray]:
+        """Apply a normalised action (v, w) in [-1, 1]^2 for one control period.
+
+        The commanded (v, w) ramps toward the target by at most max_accel * time_step per
+        physics step (the controller's acceleration limits), then becomes wheel speeds (Eq. 3.17).
+        """
         r, ph = self.robot, self.physics
-        target = np.array([action[0] * r.max_linear_speed, action[1] * r.max_angular_speed], dtype=float)
+        tv, tw = float(action[0]) * r.max_linear_speed, float(action[1]) * r.max_angular_speed
         period = ph.control_period
         if self.randomization.period_jitter_mean > 0:
             period += float(self.rng.exponential(self.randomization.period_jitter_mean))
         n_sub = max(1, int(round(period / ph.time_step)))
-        max_dv = np.array([r.max_linear_accel, r.max_angular_accel]) * ph.time_step
-        c = self.client
+        dv, dw = r.max_linear_accel * ph.time_step, r.max_angular_accel * ph.time_step
+        c, cmd, prof = self.client, self._cmd, self.profile
+        t0 = time.perf_counter() if prof is not None else 0.0
         for _ in range(n_sub):
-            if not np.array_equal(self._cmd, target):
-                self._cmd += np.clip(target - self._cmd, -max_dv, max_dv)
-                self._set_wheels(self._cmd[0], self._cmd[1])
+            if cmd[0] != tv or cmd[1] != tw:
+                cmd[0] += min(max(tv - cmd[0], -dv), dv)
+                cmd[1] += min(max(tw - cmd[1], -dw), dw)
+                self._set_wheels(cmd[0], cmd[1])
             pb.stepSimulation(physicsClientId=c)
+        if prof is not None:
+            prof["physics"] = prof.get("physics", 0.0) + time.perf_counter() - t0
         ticks = self._read_ticks()
-        d_ticks = ticks - self._ticks
+        d_ticks = (ticks[0] - self._ticks[0], ticks[1] - self._ticks[1])
         self._ticks = ticks
         return self._read(dt=n_sub * ph.time_step, d_ticks=d_ticks)
 
     # ------------------------------------------------------------------ sensing
-    def _read_ticks(self) -> np.ndarray:
-        states = pb.getJointStates(self.robot_id, self.wheel_joints, physicsClientId=self.client)
+    def _read_ticks(self) -> tuple[float, float]:
+        """Encoder counts of the (left, right) drive wheels."""
+        left, right = pb.getJointStates(self.robot_id, self.wheel_joints, physicsClientId=self.client)
         scale = self.robot.encoder_ticks_per_rev / (2 * math.pi)
-        return np.floor(np.array([states[0][0], states[1][0]]) * scale)
+        return (math.floor(left[0] * scale), math.floor(right[0] * scale))
 
     def _true_pose(self):
+        """Ground-truth (x, y, z) of the base frame (the axle midpoint) and yaw.
+
+        PyBullet reports the centre of mass; the base frame is ``com - R @ com_offset``, with the
+        rotation R applied to the constant offset in closed form (cheaper than building R)."""
         com, orn = pb.getBasePositionAndOrientation(self.robot_id, physicsClientId=self.client)
         self._orn = orn
-        self._rot = np.asarray(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
-        pos = np.asarray(com) - self._rot @ self._com_offset
-        yaw = math.atan2(self._rot[1, 0], self._rot[0, 0])
-        return pos, yaw
+        qx, qy, qz, qw = orn
+        ox, oy, oz = self._com_offset_t
+        # v' = v + 2 w (q x v) + 2 q x (q x v), q = (qx, qy, qz)
+        tx, ty, tz = 2 * (qy * oz - qz * oy), 2 * (qz * ox - qx * oz), 2 * (qx * oy - qy * ox)
+        rx = ox + qw * tx + (qy * tz - qz * ty)
+        ry = oy + qw * ty + (qz * tx - qx * tz)
+        rz = oz + qw * tz + (qx * ty - qy * tx)
+        yaw = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+        return (com[0] - rx, com[1] - ry, com[2] - rz), yaw
 
-    def _read(self, dt: float, d_ticks: np.ndarray) -> dict[str, np.ndarray]:
+    def _read(self, dt: float, d_ticks) -> dict[str, np.ndarray]:
         c = self.client
         pos, yaw = self._true_pose()
-        rot = self._rot
-        # --- range sensors: all rays in one batch, transformed by the chassis pose
-        ray_from = self._ray_from_local @ rot.T + pos
-        ray_to = self._ray_to_local @ rot.T + pos
-        hits = pb.rayTestBatch(ray_from, ray_to, collisionFilterMask=WORLD_GROUP, physicsClientId=c)
-        fractions = np.fromiter((h[2] for h in hits), dtype=float, count=self.n_rays)
+        # --- range sensors: all rays in one batch, in the chassis frame
+        prof = self.profile
+        t0 = time.perf_counter() if prof is not None else 0.0
+        hits = pb.rayTestBatch(self._ray_from_com, self._ray_to_com, parentObjectUniqueId=self.robot_id, parentLinkIndex=-1,
+                               collisionFilterMask=WORLD_GROUP, physicsClientId=c)
+        if prof is not None:
+            prof["rays"] = prof.get("rays", 0.0) + time.perf_counter() - t0
+        fractions = np.fromiter(map(_HIT_FRACTION, hits), dtype=float, count=self.n_rays)
         out: dict[str, np.ndarray] = {}
+        clearance = math.inf
         for name, layout in self.layouts.items():
             cfg = layout.config
             ranges = layout.reduce(fractions[self._ray_slices[name]])
             if cfg.noise_std > 0:
-                ranges = ranges + self.rng.normal(0.0, cfg.noise_std, ranges.shape)
-            out[name] = np.clip(ranges, cfg.min_range, cfg.max_range)
+                ranges += self.rng.normal(0.0, cfg.noise_std, ranges.shape)
+            np.clip(ranges, cfg.min_range, cfg.max_range, out=ranges)
+            out[name] = ranges
+            clearance = min(clearance, float(ranges.min()))
         # --- odometry from encoder ticks (Eq. 4.17-4.19), integrated at the mid-heading
         r = self.robot
         m_per_tick = 2 * math.pi * r.wheel_radius / r.encoder_ticks_per_rev  # Eq. 4.17
-        d_xy = m_per_tick / 2 * (d_ticks[1] + d_ticks[0])  # Eq. 4.18
-        d_th = m_per_tick / r.axle_track * (d_ticks[1] - d_ticks[0])  # Eq. 4.19
-        th_mid = self._odom[2] + d_th / 2
-        self._odom += (d_xy * math.cos(th_mid), d_xy * math.sin(th_mid), d_th)
-        self._odom[2] = math.atan2(math.sin(self._odom[2]), math.cos(self._odom[2]))
-        out["velocity"] = np.array([d_xy / dt, d_th / dt])
-        # --- IMU: roll, pitch (nose-up positive), yaw
+        d_left, d_right = float(d_ticks[0]), float(d_ticks[1])
+        d_xy = m_per_tick / 2 * (d_right + d_left)  # Eq. 4.18
+        d_th = m_per_tick / r.axle_track * (d_right - d_left)  # Eq. 4.19
+        ox, oy, oth = self._odom
+        th_mid = oth + d_th / 2
+        oth += d_th
+        self._odom = (ox + d_xy * math.cos(th_mid), oy + d_xy * math.sin(th_mid), math.atan2(math.sin(oth), math.cos(oth)))
         roll, pitch, _ = pb.getEulerFromQuaternion(self._orn)
-        out["imu"] = np.array([roll, -pitch, yaw])
-        out["odom_pose"] = self._odom.copy()
+        # --- bumper: any chassis contact with something that is not a drivable surface
+        ground = self.built.ground_ids
+        contact = any(ct[2] not in ground for ct in pb.getContactPoints(bodyA=self.robot_id, linkIndexA=-1, physicsClientId=c))
+        out["velocity"] = np.array([d_xy / dt, d_th / dt])
+        out["imu"] = np.array([roll, -pitch, yaw])  # pitch positive nose-up
+        out["odom_pose"] = np.array(self._odom)
         out["true_pose"] = np.array([pos[0], pos[1], yaw])
         out["z"] = np.array([pos[2] - r.wheel_radius])
-        # --- bumper: any chassis contact with something that is not a drivable surface
-        contacts = pb.getContactPoints(bodyA=self.robot_id, linkIndexA=-1, physicsClientId=c)
-        ground = self.built.ground_ids
-        out["contact"] = np.array([any(ct[2] not in ground for ct in contacts)])
+        out["contact"] = np.array([contact])
+        out["clearance"] = np.array([clearance])
         out["dt"] = np.array([dt])
         self.last = out
         return out

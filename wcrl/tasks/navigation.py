@@ -181,8 +181,9 @@ class NavigationTask:
         bearing = math.atan2(g[1] - p[1], g[0] - p[0])
         return np.array([math.hypot(g[0] - p[0], g[1] - p[1]), heading_difference(bearing, float(p[2]))])
 
-    def min_range(self, reading) -> float:
-        return min(float(reading[k].min()) for k in self.range_keys)
+    @staticmethod
+    def min_range(reading) -> float:
+        return float(reading["clearance"][0])
 
     def step(self, reading: dict[str, np.ndarray]) -> StepResult:
         cfg, rcfg = self.cfg, self.reward_cfg
@@ -191,7 +192,7 @@ class NavigationTask:
         delta_d = d - self._prev_d
         self._window.append(d)
         window = d - self._window[0] if len(self._window) == self._window.maxlen else None
-        clearance = self.min_range(reading)
+        clearance = float(reading["clearance"][0])
         roll, pitch = float(reading["imu"][0]), float(reading["imu"][1])
         overturn = max(abs(roll), abs(pitch)) > math.radians(cfg.overturn_deg)
         crash = bool(reading["contact"][0]) or clearance < cfg.crash_range
