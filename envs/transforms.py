@@ -47,6 +47,9 @@ class ObservationAssembler(Transform):
     Args:
         entries: the pieces, in order (see :class:`ObsEntry`).
         out_key: the key written.
+
+    A NaN in any input raises ``ValueError`` naming the key (a broken sensor must not become a
+    plausible observation); +-inf saturates to 1 / 0 like any out-of-range reading.
     """
 
     def __init__(self, entries: Sequence[ObsEntry | Mapping], out_key: str = "observation"):

@@ -128,10 +128,6 @@ def test_straight_drive_reaches_commanded_speed(open_sim):
     assert abs(r["true_pose"][2]) < math.radians(1.0)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "library bug (wcrl/sim/robot.py _wheel_link): the 8 cm wide drive-wheel collision cylinders touch "
-    "the floor at their rims (y = +-0.24 / +-0.32 m instead of +-0.28 m), so the effective track is "
-    "wider than axle_track = 0.56 m and the chair turns ~7% slower than commanded (1.21 rad/s)"))
 def test_turn_in_place_rate(open_sim):
     sim = open_sim
     sim.reset(SPOT)
@@ -212,10 +208,6 @@ def test_odometry_tracks_true_pose_over_3m(open_sim):
     assert abs(math.remainder(r["odom_pose"][2] - r["true_pose"][2], 2 * math.pi)) < math.radians(1.0)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "library bug (wcrl/sim/simulator.py WheelchairSim.reset): the 4 settle steps run with the "
-    "previous episode's wheel-motor targets (_set_wheels(0, 0) is called after them), so a reset "
-    "after driving starts with spinning wheels and a shifted pose"))
 def test_reset_does_not_depend_on_the_previous_episode(open_sim):
     sim = open_sim
     fresh = sim.reset(Pose2D(-4.0, 0.0, 0.0))
@@ -226,10 +218,6 @@ def test_reset_does_not_depend_on_the_previous_episode(open_sim):
     assert again["true_pose"] == pytest.approx(fresh["true_pose"], abs=1e-4)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "library bug (wcrl/sim/simulator.py WheelchairSim.ground_height): its rayTest has no collision "
-    "filter and hits the chair's own chassis, still at its load pose around the origin on the first "
-    "reset, so the chair is placed on its own roof (0.58 m up) and dropped"))
 def test_first_reset_at_world_origin_lands_on_the_floor():
     sim = WheelchairSim(_world("open"))
     try:
@@ -266,7 +254,7 @@ def test_driving_into_wall_is_a_crash():
             if nxt["done"].item():
                 break
             assert nxt["reward"].item() > -100.0
-            td = env.step_mdp(td) if hasattr(env, "step_mdp") else nxt
+            td = nxt
         assert nxt["terminated"].item() is True
         assert nxt["truncated"].item() is False
         assert nxt["crash"].item() is True

@@ -134,12 +134,12 @@ def test_shared_control_reward_numbers():
 def _line_world(subgoals):
     return parse_world({
         "name": "line", "bounds": [-3, -3, 6, 3],
-        "scenarios": [{"name": "s", "start": {"x": 0.0, "y": 0.0, "yaw_deg": 0}, "subgoals": subgoals}],
+        "scenarios": [{"name": "s", "start": {"x": -2.0, "y": 0.0, "yaw_deg": 0}, "subgoals": subgoals}],
     })
 
 
 def test_navigation_task_last_subgoal_terminates_with_goal_reward():
-    subgoals = [[0.6, 0.0], [1.3, 0.0]]
+    subgoals = [[-1.4, 0.0], [-0.7, 0.0]]  # 0.6 m and 1.3 m ahead of the start
     sim = WheelchairSim(_line_world(subgoals))
     try:
         task = NavigationTask(sim, TaskConfig(reset_mode="eval"), RewardConfig())

@@ -9,7 +9,9 @@ def heading_difference(goal_bearing: float, yaw: float) -> float:
 
     ``goal_bearing`` (h_t) is the angle of the vector robot -> goal, ``yaw`` (theta) the robot's
     heading, both in radians. Returns how far the robot must turn (positive = counter-clockwise)
-    to face the goal, in [-pi, pi]; both boundary cases diff = +-pi give +pi.
+    to face the goal, in [-pi, pi]; both boundary cases diff = +-pi give +pi. As in the thesis,
+    the inputs are expected in [-pi, pi] (so diff lies in [-2 pi, 2 pi]); outside that the
+    printed algorithm's sign rule does not hold.
     """
     diff = goal_bearing - yaw
     d = abs(diff) % (2 * math.pi)

@@ -121,10 +121,15 @@ def _inertial(mass: float, inertia: tuple[float, float, float], xyz=(0.0, 0.0, 0
 
 def _wheel_link(name: str, mass: float, radius: float, width: float, color: str) -> str:
     # URDF cylinders lie along z; roll them by pi/2 so they lie along the link's y axis.
-    geom = f'<origin rpy="1.5707963 0 0"/><geometry><cylinder radius="{radius}" length="{width}"/></geometry>'
+    # The collision cylinder is 1 cm wide: a wide flat cylinder touches the floor at a rim edge,
+    # which moves the contact patch off the wheel centre and widens the effective axle track
+    # (measured: turn in place 8 % slow with 8 cm wide collision wheels).
+    rot = '<origin rpy="1.5707963 0 0"/>'
+    visual = f'{rot}<geometry><cylinder radius="{radius}" length="{width}"/></geometry>'
+    collision = f'{rot}<geometry><cylinder radius="{radius}" length="{min(width, 0.01)}"/></geometry>'
     return (
         f'<link name="{name}">{_inertial(mass, _cylinder_inertia(mass, radius, width))}'
-        f'<visual>{geom}<material name="{color}"/></visual><collision>{geom}</collision></link>'
+        f'<visual>{visual}<material name="{color}"/></visual><collision>{collision}</collision></link>'
     )
 
 

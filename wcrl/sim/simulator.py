@@ -193,7 +193,7 @@ class WheelchairSim:
 
     # ------------------------------------------------------------------ queries
     def ground_height(self, x: float, y: float) -> float:
-        hit = pb.rayTest([x, y, 5.0], [x, y, -1.0], physicsClientId=self.client)[0]
+        hit = pb.rayTest([x, y, 5.0], [x, y, -1.0], collisionFilterMask=WORLD_GROUP, physicsClientId=self.client)[0]
         return hit[3][2] if hit[0] >= 0 else 0.0
 
     def pose_is_free(self, pose: Pose2D, margin: float = 0.05) -> bool:
@@ -226,11 +226,11 @@ class WheelchairSim:
         if self.chassis_mass != self.robot.chassis_mass or rz.mass_range is not None:
             self.set_chassis_mass(self.chassis_mass)
         self._place(pose)
-        # settle onto the wheels before the first reading
-        for _ in range(4):
-            pb.stepSimulation(physicsClientId=self.client)
+        # brakes on (motor commands persist across restoreState) and settle onto the wheels
         self._cmd = [0.0, 0.0]
         self._set_wheels(0.0, 0.0)
+        for _ in range(4):
+            pb.stepSimulation(physicsClientId=self.client)
         self._ticks = self._read_ticks()
         pos, yaw = self._true_pose()
         self._odom = (float(pos[0]), float(pos[1]), yaw)

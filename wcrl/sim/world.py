@@ -344,6 +344,8 @@ def parse_world(data: Any, source: str = "<memory>") -> World:
         where = f"platforms[{i}]"
         ctx.mapping(d, where, {"center", "size", "height"}, {"yaw_deg"})
         sx, sy = ctx.point(d["size"], where + ".size")
+        if sx <= 0 or sy <= 0:
+            ctx.fail(where + ".size", f"must be positive, got {[sx, sy]}")
         h = ctx.number(d["height"], where + ".height", positive=True)
         boxes.append(Box(ctx.point(d["center"], where + ".center"), (sx, sy, h), math.radians(ctx.number(d.get("yaw_deg", 0), where + ".yaw_deg")), kind="platform"))
     for i, d in enumerate(_list(ctx, data, "desks")):
@@ -353,6 +355,10 @@ def parse_world(data: Any, source: str = "<memory>") -> World:
         sx, sy = ctx.point(d["size"], where + ".size")
         h = ctx.number(d.get("height", 0.75), where + ".height", positive=True)
         leg = ctx.number(d.get("leg", 0.05), where + ".leg", positive=True)
+        if sx <= 2 * leg or sy <= 2 * leg:
+            ctx.fail(where + ".size", f"must exceed twice the leg size {leg} in both directions, got {[sx, sy]}")
+        if h <= 0.04:
+            ctx.fail(where + ".height", f"must exceed the 0.04 m desk top, got {h}")
         yaw = math.radians(ctx.number(d.get("yaw_deg", 0), where + ".yaw_deg"))
         top = 0.04
         boxes.append(Box(c, (sx, sy, top), yaw, z=h - top, kind="desk"))
@@ -389,6 +395,8 @@ def parse_world(data: Any, source: str = "<memory>") -> World:
         where = f"scenarios[{i}]"
         ctx.mapping(d, where, {"name", "start", "subgoals"}, {"path", "tasks", "train"})
         start = ctx.pose(d["start"], where + ".start")
+        if not (bounds[0] <= start.x <= bounds[2] and bounds[1] <= start.y <= bounds[3]):
+            ctx.fail(where + ".start", f"({start.x}, {start.y}) lies outside the world bounds {bounds}")
         subgoals = ctx.points(d["subgoals"], where + ".subgoals", min_len=0 if data.get("procedural") else 1)
         path = ctx.points(d.get("path", []) or [[start.x, start.y]] + [list(g) for g in subgoals], where + ".path", min_len=1)
         tasks = d.get("tasks", []) or []
@@ -397,8 +405,9 @@ def parse_world(data: Any, source: str = "<memory>") -> World:
         for k, g in enumerate(subgoals):
             if not (bounds[0] <= g[0] <= bounds[2] and bounds[1] <= g[1] <= bounds[3]):
                 ctx.fail(f"{where}.subgoals[{k}]", f"{g} lies outside the world bounds {bounds}")
-        if not any(math.dist(g, p) < 1e-6 for g in subgoals for p in path) and subgoals:
-            ctx.fail(where + ".path", "the reference path must pass through the subgoals")
+        for k, g in enumerate(subgoals):
+            if not any(math.dist(g, p) < 1e-6 for p in path):
+                ctx.fail(where + ".path", f"the reference path must pass through every subgoal; it misses subgoals[{k}] = {list(g)}")
         train = d.get("train", True)
         if not isinstance(train, bool):
             ctx.fail(where + ".train", f"expected true or false, got {train!r}")
@@ -408,7 +417,11 @@ def parse_world(data: Any, source: str = "<memory>") -> World:
     names = [s.name for s in scenarios]
     if len(set(names)) != len(names):
         ctx.fail("scenarios", f"duplicate scenario names {names}")
-    labels = tuple((ctx.point(lab["at"], f"labels[{i}].at"), str(lab["text"])) for i, lab in enumerate(_list(ctx, data, "labels")))
+    labels = tuple(
+        (ctx.point(lab["at"], f"labels[{i}].at"), str(lab["text"]))
+        for i, lab in enumerate(_list(ctx, data, "labels"))
+        if ctx.mapping(lab, f"labels[{i}]", {"at", "text"}, set()) is not None
+    )
     max_steps = data.get("max_steps", 2500)
     if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
         ctx.fail("max_steps", f"expected a positive integer, got {max_steps!r}")

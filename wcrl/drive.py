@@ -1,0 +1,137 @@
+"""The main job: drive the chair through a world's scenarios and write the picture and metrics.
+
+    python -m wcrl.drive                              # WST track, scripted path follower
+    python -m wcrl.drive world=wst_unseen drive.policy=random seed=3
+
+For every scenario (or ``drive.scenarios``), one evaluation episode from the scenario's start
+(``task.reset_mode=eval``) driven by the scripted :class:`~wcrl.policies.PathFollower` or by
+random actions. Writes, in the Hydra run directory (``outputs/drive/<date>/``):
+
+- ``trajectories.png``: the world seen from above with each episode's trajectory and crashes;
+- ``metrics.json``, ``metrics.csv``, ``metrics.md``: per scenario, full success, goals reached /
+  subgoals, collisions, steps, time (s), episode reward, mean and minimum clearance, and why the
+  episode ended.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import hydra
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from wcrl.config import CONFIG_PATH, register_resolvers
+from wcrl.envs import make_env
+from wcrl.policies import PathFollower, RandomDriver
+
+register_resolvers()
+
+METRIC_COLUMNS = ["scenario", "policy", "success", "goals_reached", "n_goals", "goal_success", "collisions", "steps", "time_s",
+                  "reward", "mean_clearance_m", "min_clearance_m", "end"]
+
+
+def run_episode(env, scenario: str, driver) -> tuple[dict, dict]:
+    """One evaluation episode; returns (metrics row, trajectory record for the picture)."""
+    env.set_scenario(scenario)
+    td = env.reset()
+    base = env.base_env
+    driver.reset()
+    dt = base.sim.physics.control_period
+    poses = [td["true_pose"].numpy().copy()]
+    crashes, clearances, ret, steps, collisions = [], [], 0.0, 0, 0
+    range_key = base.range_keys[0]
+    front = slice(0, 5) if range_key == "sonar" else slice(None)
+    while True:
+        action = driver.act(td["true_pose"].numpy(), td[range_key][front].numpy())
+        td.set("action", torch.as_tensor(action, dtype=torch.float32))
+        td = env.step(td)["next"]
+        steps += 1
+        ret += float(td["reward"])
+        clearances.append(float(td["clearance"]))
+        poses.append(td["true_pose"].numpy().copy())
+        if bool(td["crash"]):
+            collisions += 1
+            crashes.append(poses[-1][:2])
+        if bool(td["done"]):
+            break
+    n_goals = len(base.task.subgoals)
+    reached = int(td["subgoal_index"])
+    if bool(td["crash"]):
+        end = "crash"
+    elif bool(td["terminated"]) and reached >= n_goals:
+        end = "success"
+    elif bool(td["terminated"]):
+        end = "overturn"
+    elif steps >= base.task.max_steps:
+        end = "max_steps"
+    else:
+        end = "stuck"
+    row = {
+        "scenario": scenario, "policy": type(driver).__name__, "success": reached >= n_goals,
+        "goals_reached": reached, "n_goals": n_goals, "goal_success": reached / n_goals if n_goals else math.nan,
+        "collisions": collisions, "steps": steps, "time_s": round(steps * dt, 2), "reward": round(ret, 2),
+        "mean_clearance_m": round(float(np.mean(clearances)), 3), "min_clearance_m": round(float(np.min(clearances)), 3), "end": end,
+    }
+    traj = {"xy": np.asarray(poses), "label": f"{scenario} ({end}, {reached}/{n_goals})", "crashes": np.asarray(crashes).reshape(-1, 2)}
+    return row, traj
+
+
+def write_metrics(rows: list[dict], out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "metrics.json").write_text(json.dumps(rows, indent=2))
+    with open(out / "metrics.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=METRIC_COLUMNS)
+        w.writeheader()
+        w.writerows(rows)
+    lines = ["| " + " | ".join(METRIC_COLUMNS) + " |", "|" + "---|" * len(METRIC_COLUMNS)]
+    for r in rows:
+        lines.append("| " + " | ".join(f"{r[c]:.3f}" if isinstance(r[c], float) else str(r[c]) for c in METRIC_COLUMNS) + " |")
+    (out / "metrics.md").write_text("\n".join(lines) + "\n")
+
+
+def drive(cfg: DictConfig, out_dir: Path) -> list[dict]:
+    env = make_env(cfg)
+    world = env.base_env.world
+    names = list(cfg.drive.scenarios) if cfg.drive.scenarios else [s.name for s in world.scenarios]
+    rows, trajs = [], []
+    for name in names:
+        scenario = world.scenario(name)
+        if cfg.drive.policy == "scripted":
+            driver = PathFollower(list(scenario.path) if scenario.path and len(scenario.path) > 1 else [(scenario.start.x, scenario.start.y)],
+                                  lookahead=cfg.drive.lookahead, cruise=cfg.drive.cruise)
+        elif cfg.drive.policy == "random":
+            driver = RandomDriver(int(cfg.seed))
+        else:
+            raise ValueError(f"unknown drive.policy {cfg.drive.policy!r}; expected 'scripted' or 'random'")
+        if world.procedural is not None and cfg.drive.policy == "scripted":
+            raise ValueError("the scripted driver follows fixed reference paths; the arena has random goals: use drive.policy=random")
+        row, traj = run_episode(env, name, driver)
+        rows.append(row)
+        trajs.append(traj)
+        print(" ".join(f"{k}={v}" for k, v in row.items()))
+    write_metrics(rows, out_dir)
+    from wcrl.render import save_world_png
+
+    save_world_png(world, out_dir / "trajectories.png", trajectories=trajs, arena=env.base_env.sim.arena,
+                   title=f"{world.name}: {cfg.drive.policy} driver")
+    env.close()
+    print(f"wrote {out_dir / 'trajectories.png'} and {out_dir / 'metrics.md'}")
+    return rows
+
+
+@hydra.main(config_path=CONFIG_PATH, config_name="drive", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    from hydra.core.hydra_config import HydraConfig
+
+    out = Path(HydraConfig.get().runtime.output_dir) / cfg.drive.out_dir
+    (out / "config.yaml").parent.mkdir(parents=True, exist_ok=True)
+    (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
+    drive(cfg, out)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,4 @@
+"""Non-learned drivers: a scripted path follower and a random policy (demos, tests, baselines)."""
+from .path_follower import PathFollower, RandomDriver
+
+__all__ = ["PathFollower", "RandomDriver"]
