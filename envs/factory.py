@@ -34,8 +34,8 @@ def make_base_env(cfg: Mapping, seed: int | None = None, num_envs: int | None = 
     world = cfg.get("world", {}) or {}
     name = world.get("name", "wst_train") if isinstance(world, Mapping) else world
     task = dict(cfg.get("task", {}).get("task", {}) or {})
-    if isinstance(world, Mapping) and world.get("max_steps") is not None:
-        task.setdefault("max_steps", world["max_steps"])
+    if isinstance(world, Mapping) and world.get("max_steps") is not None and task.get("max_steps") is None:
+        task["max_steps"] = world["max_steps"]  # world=... max_steps=N overrides the world file
     sensors = cfg.get("sensors", {}) or {}
     return WheelchairEnv(
         world=world.get("file") or name if isinstance(world, Mapping) else name,

@@ -30,5 +30,5 @@ procedural:
   height: 1.0
 scenarios:
   - name: arena
-    start: {x: 6.0, y: 0.42, yaw_deg: 0}   # inside the obstacle-free band along the south wall
+    start: {x: 6.0, y: 0.45, yaw_deg: 0}   # inside the obstacle-free band along the south wall
     subgoals: []
