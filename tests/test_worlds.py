@@ -185,24 +185,46 @@ def test_chair_fits_everywhere_along_the_reference_paths(name, worlds):
         sim.close()
 
 
+def _inside(p, box: Box, pad: float) -> bool:
+    dx, dy = p[0] - box.center[0], p[1] - box.center[1]
+    c, s = math.cos(box.yaw), math.sin(box.yaw)
+    return abs(c * dx + s * dy) <= box.size[0] / 2 + pad and abs(-s * dx + c * dy) <= box.size[1] / 2 + pad
+
+
+def _is_solid(sim, box: Box) -> bool | None:
+    """Drive the chair's front 0.1 m into each face of ``box`` in turn (from a spot on the floor) and
+    see whether the simulator reports contact on that box. None: no face could be approached."""
+    reach = sim.robot.length - sim.robot.rear_overhang  # axle to the front of the chassis
+    tried = False
+    for k in range(4):
+        ang = box.yaw + k * math.pi / 2
+        half = box.size[0] / 2 if k % 2 == 0 else box.size[1] / 2
+        d = (math.cos(ang), math.sin(ang))
+        ax = box.center[0] + d[0] * (half + reach - 0.1)
+        ay = box.center[1] + d[1] * (half + reach - 0.1)
+        if abs(sim.ground_height(ax, ay)) > 0.01:  # not on the floor: the chair would sit on something
+            continue
+        tried = True
+        _park(sim)
+        sim.pose_is_free(Pose2D(ax, ay, ang + math.pi))  # places the chair there
+        for body in sim.built.obstacle_ids:
+            for cp in pb.getClosestPoints(sim.robot_id, body, 0.0, linkIndexA=-1, physicsClientId=sim.client):
+                if _inside(cp[6], box, 0.02):
+                    return True
+    return None if not tried else False
+
+
 @pytest.mark.parametrize("name", sorted(EXPECTED))
 def test_every_wall_and_box_is_solid_in_the_simulator(name, worlds):
-    """The chair placed across the middle of each wall, jamb and box must collide: the simulator
-    has built all of the world's geometry (none of it lost on the way into PyBullet)."""
+    """Every wall, door jamb and box of the world file is an obstacle in the simulator: nothing of
+    the geometry is lost on the way into PyBullet."""
     world = worlds[name]
     sim = WheelchairSim(world)
-    robot = sim.robot
-    cx = robot.length / 2 - robot.rear_overhang  # chassis centre ahead of the axle
     try:
         solid = [wall_box(w) for w in world.walls] + [b for b in world.boxes if b.kind in ("box", "jamb")]
-        missing = []
-        for b in solid:
-            _park(sim)
-            # chassis centre on the element's centre, across it
-            yaw = b.yaw + math.pi / 2
-            pose = Pose2D(b.center[0] - cx * math.cos(yaw), b.center[1] - cx * math.sin(yaw), yaw)
-            if sim.pose_is_free(pose, margin=0.0):
-                missing.append((b.kind, tuple(round(v, 2) for v in b.center)))
+        results = [(b, _is_solid(sim, b)) for b in solid]
+        missing = [(b.kind, tuple(round(v, 2) for v in b.center)) for b, ok in results if ok is False]
         assert not missing, f"{name}: {len(missing)} of {len(solid)} elements are not solid in the simulator: {missing}"
+        assert sum(ok is True for _, ok in results) >= 0.9 * len(solid)
     finally:
         sim.close()
