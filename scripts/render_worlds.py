@@ -135,13 +135,13 @@ def render_arena(world: World, path: Path, n_goals: int | None = None, seed: int
     handles = list(ax.get_legend().legend_handles)
     handles += [
         Line2D([], [], marker="o", linestyle="none", markersize=10, markerfacecolor="#ffd700", markeredgecolor="black",
-               label=f"sampled goal, in order (radius {world.goal_radius} m)"),
+               label=f"sampled goal, in order (r {world.goal_radius} m)"),
         Line2D([], [], marker=r"$\rightarrow$", linestyle="none", markersize=10, color="black",
                label=f"sampled start ({clearance} m clearance)"),
     ]
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7.5, frameon=False, borderaxespad=0.0)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
+    fig.savefig(path, dpi=dpi, bbox_inches="tight", pad_inches=0.1)
 
 
 def main(argv=None) -> int:

@@ -102,10 +102,11 @@ def test_real_circuit_is_a_loop_through_the_lift(worlds):
     sc = world.scenario("circuit")
     assert math.dist(sc.subgoals[-1], (sc.start.x, sc.start.y)) <= 0.5
     jambs = [b for b in world.boxes if b.kind == "jamb"]
-    assert len(jambs) == 2  # the lift door
-    lift_centre = tuple(np.mean([j.center for j in jambs], axis=0))  # door centre
+    assert len(jambs) == 2  # the lift door, 0.9 m, in the middle of the lift's south wall
+    door_centre = tuple(np.mean([j.center for j in jambs], axis=0))
+    assert math.dist(door_centre, (11.0, 6.70)) < 1e-9
+    assert abs(_door_gaps(world)[0] - 0.9) < 1e-3
     assert any(math.dist(g, (11.0, 7.75)) < 1e-9 for g in sc.subgoals)  # the lift centre
-    assert math.dist(lift_centre, (11.0, 6.70)) < 1e-9
     assert world.max_steps == 4000
 
 

@@ -178,8 +178,11 @@ def render_world(
     for b in world.boxes:
         if b.kind == "platform":
             _draw_box(ax, b, shade(b.size[2]), hatch="..", z=_Z["platform"], edge="#2f5f2f", lw=0.8)
-            ax.text(b.center[0], b.center[1] - 0.25 * min(b.size[:2]), f"{b.size[2]:.2f} m", ha="center", va="center",
-                    fontsize=6.5, color="#102010", zorder=_Z["text"])
+            # the height, in the platform's lower right corner (its middle is where paths and subgoals go)
+            c, s = math.cos(b.yaw), math.sin(b.yaw)
+            ox, oy = 0.5 * b.size[0] - 0.05, -0.5 * b.size[1] + 0.05
+            ax.text(b.center[0] + c * ox - s * oy, b.center[1] + s * ox + c * oy, f"{b.size[2]:.2f} m", ha="right", va="bottom",
+                    fontsize=6, color="white", zorder=_Z["label"])
             legend(Patch(facecolor=shade(b.size[2]), edgecolor="#2f5f2f", hatch="..", label="platform (height)"))
 
     # -- walls (rotated rectangles of their thickness, overlapping at the corners like the builder)
@@ -306,7 +309,7 @@ def render_world(
 def _save(fig: Figure, path: str | Path, dpi: int) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi, format="png")
+    fig.savefig(path, dpi=dpi, format="png", bbox_inches="tight", pad_inches=0.1)
 
 
 def save_world_png(world: World, path: str | Path, **kwargs) -> Path:

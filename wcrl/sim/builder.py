@@ -57,14 +57,27 @@ def add_cylinder(client: int, cyl: Cylinder, visual: bool = True) -> int:
     return _static_body(client, col, vis, (cyl.center[0], cyl.center[1], cyl.height / 2))
 
 
-def add_compound(client: int, boxes: list[Box], cylinders: list[Cylinder] = ()) -> int | None:
-    """All ``boxes`` and ``cylinders`` as one static body with a compound collision shape.
+#: PyBullet's limit on the children of one compound collision shape (MAX_COMPOUND_COLLISION_SHAPES);
+#: children past it are silently dropped, so compounds are built in chunks of this size
+MAX_COMPOUND = 16
 
-    One body instead of dozens keeps the broadphase small: physics steps and sonar rays are
-    cheaper (scripts/bench_env.py). Returns None when there is nothing to build.
+
+def add_compound(client: int, boxes: list[Box], cylinders: list[Cylinder] = ()) -> list[int]:
+    """``boxes`` and ``cylinders`` as static bodies with compound collision shapes, at most
+    :data:`MAX_COMPOUND` children each.
+
+    A few bodies instead of dozens keep the broadphase small: physics steps and sonar rays are
+    cheaper (scripts/bench_env.py). Returns the body ids (none when there is nothing to build).
     """
-    if not boxes and not cylinders:
-        return None
+    items = [("box", b) for b in boxes] + [("cylinder", c) for c in cylinders]
+    bodies = []
+    for k in range(0, len(items), MAX_COMPOUND):
+        chunk = items[k:k + MAX_COMPOUND]
+        bodies.append(_compound_body(client, [b for t, b in chunk if t == "box"], [c for t, c in chunk if t == "cylinder"]))
+    return bodies
+
+
+def _compound_body(client: int, boxes: list[Box], cylinders: list[Cylinder]) -> int:
     types, half, radii, lengths, pos, orn = [], [], [], [], [], []
     for b in boxes:
         types.append(pb.GEOM_BOX)
@@ -136,9 +149,7 @@ def build_world(client: int, world: World, visual: bool = False) -> BuiltWorld:
         built.obstacle_ids += [add_box(client, b, True) for b in obstacles]
         built.obstacle_ids += [add_cylinder(client, c, True) for c in world.cylinders]
     else:
-        body = add_compound(client, obstacles, list(world.cylinders))
-        if body is not None:
-            built.obstacle_ids.append(body)
+        built.obstacle_ids += add_compound(client, obstacles, list(world.cylinders))
     for box in world.boxes:
         if box.kind == "platform":
             built.ground_ids.add(add_box(client, box, visual))

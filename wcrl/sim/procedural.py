@@ -63,8 +63,7 @@ def sample_arena(spec: ProceduralSpec, world: World, robot: RobotParams, rng: np
 
 
 def build_arena_obstacles(client: int, layout: ArenaLayout) -> list[int]:
-    body = add_compound(client, layout.boxes, layout.cylinders)
-    return [] if body is None else [body]
+    return add_compound(client, layout.boxes, layout.cylinders)
 
 
 def sample_free_point(spec: ProceduralSpec, layout: ArenaLayout, clearance: float, rng: np.random.Generator, avoid=(), min_distance: float = 0.0, max_tries: int = 500):

@@ -5,8 +5,9 @@
 # their bounding circles), see wcrl/sim/procedural.py. Each episode also draws a random start pose
 # and `n_goals` random goals in the free space, `goal_min_distance` apart (wcrl/tasks/navigation.py),
 # so the scenario below only provides a start pose (for evaluation resets) and no subgoals.
-# With these numbers sample_arena places all 14 obstacles for every seed tried
-# (tests/test_worlds.py checks 20 seeds; 50 were checked when the file was written).
+# With these numbers sample_arena placed all 14 obstacles for each of 200 seeds tried (16 would fail
+# for 1 seed in 200, 18 for 23), and the task's start + 3 goals were always found; tests/test_worlds.py
+# checks 20 seeds.
 # Walls are 0.1 m thick and drawn on their centre lines, 0.05 m outside the 12 x 12 m clear area.
 name: arena
 description: Shared-control training arena (Fig. 4.2), 12 x 12 m, procedurally re-spawned obstacles and random goals

@@ -44,8 +44,9 @@ scenarios:
   - name: circuit
     start: {x: 1.5, y: 1.0, yaw_deg: 0}
     subgoals: [[7.5, 0.6], [11.0, 2.8], [11.0, 7.75], [9.6, 5.5], [6.2, 5.5], [1.1, 2.9], [1.5, 1.0]]
-    # the narrow turn is a 0.7 m radius arc (15-degree chords) ending 0.1 m left of E's centre line:
-    # of the arcs tried (radius 0-0.8 m, entry/exit lines +-0.15 m), only those keep the chair clear
+    # the narrow turn is a 0.7 m radius arc (15-degree chords) from B's centre line to 0.1 m left of
+    # E's: of the arcs tried (radius 0-0.8 m, entry/exit lines +-0.15 m off centre) only those of
+    # radius 0.5-0.8 m ending at x = 10.9-10.95 keep the chair clear; arcs onto E's centre clip the wall
     path: [[1.5, 1.0], [3.0, 0.6], [7.5, 0.6], [10.2, 0.6], [10.381, 0.624], [10.55, 0.694],
            [10.695, 0.805], [10.806, 0.95], [10.876, 1.119], [10.9, 1.3], [10.9, 1.7], [11.0, 2.8],
            [11.0, 7.75], [11.0, 5.5], [9.6, 5.5], [6.2, 5.5], [3.4, 5.5], [2.9, 5.1], [2.7, 4.3],
