@@ -1,0 +1,17 @@
+# Off-policy training loop (wcrl/train.py). Table 3.3: batch 256, buffer 1e6; the thesis trained
+# 15e6 steps.
+total_steps: 1000000
+num_envs: 8              # chairs in the natively batched training env
+frames_per_batch: 64     # env steps per collector batch (a multiple of num_envs)
+init_random_steps: 5000  # warm-up with uniform random actions
+utd_ratio: 0.25          # gradient updates per env step
+batch_size: 256
+buffer_size: 1000000
+grad_clip: null
+eval_every: 25000
+eval_episodes: 5
+checkpoint_every: 25000
+save_buffer: false       # also checkpoint the replay buffer (large: ~200 B per transition)
+resume: auto             # auto: continue from checkpoints/last.pt of the run dir; or a path; or null
+torch_threads: 1
+progress_bar: true

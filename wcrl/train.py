@@ -1,0 +1,298 @@
+"""Generic off-policy training (Sec. 3.4.2, 3.5.1): ``python -m wcrl.train algo=sac``.
+
+TorchRL parts only: a ``Collector`` over the (natively batched) wheelchair env, a ``ReplayBuffer``
+on ``LazyTensorStorage``, the loss named by the ``algo`` group (instantiated by Hydra), one Adam
+per parameter group of the loss, the algo's target updater. Every ``train.eval_every`` env steps
+the deterministic policy runs ``train.eval_episodes`` episodes in a separate env (the same
+episodes each time: the eval env is reseeded) and the best checkpoint is kept (Sec. 3.5.1).
+
+Outputs, in the Hydra run directory: ``checkpoints/last.pt`` (every ``train.checkpoint_every``
+steps, atomic), ``checkpoints/best.pt``, optionally ``checkpoints/buffer/`` (the replay buffer),
+the logger's files (CSV by default), ``history.json`` and ``learning_curve.png``.
+
+Resume: ``train.resume=auto`` (default) continues from ``checkpoints/last.pt`` of the run
+directory when there is one (relaunch with ``hydra.run.dir=<that dir>``), ``train.resume=<path>``
+from a given checkpoint. Restored: step and update counters, networks, target networks, the
+temperature, optimizer states, RNG states, episode statistics and, with ``train.save_buffer``, the
+replay buffer. Episodes in flight at the kill restart from a reset.
+"""
+from __future__ import annotations
+
+import json
+import math
+import random
+import time
+from pathlib import Path
+
+import hydra
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+from tensordict import TensorDict
+from torchrl.collectors import Collector
+from torchrl.data import LazyTensorStorage, ReplayBuffer
+from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from .algos import AlgoParts, param_groups
+from .checkpoint import CheckpointError, load_checkpoint, replace_dir_atomic, rng_state, save_atomic, set_rng_state
+from .config import CONFIG_PATH, register_resolvers
+
+register_resolvers()
+
+FORMAT = 1
+
+
+def make_train_env(cfg: DictConfig, num_envs: int | None, seed: int):
+    from wcrl.envs import make_env
+
+    env = make_env(cfg, seed=seed, num_envs=num_envs)
+    env.append_transform(Compose(RewardSum(in_keys=["reward"], out_keys=["episode_reward"]), StepCounter()))
+    return env
+
+
+def evaluate_policy(env, policy, episodes: int, seed: int) -> dict[str, float]:
+    """Mean return, success (all subgoals reached) and crash rate of ``episodes`` deterministic runs."""
+    env.set_seed(seed)
+    returns, successes, crashes, lengths = [], [], [], []
+    max_steps = env.base_env.task.max_steps
+    with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+        for _ in range(episodes):
+            td = env.rollout(max_steps, policy, break_when_any_done=True)
+            nxt = td["next"]
+            returns.append(float(nxt["reward"].sum()))
+            last = nxt[-1]
+            crashes.append(float(last["crash"].any()))
+            successes.append(float(bool(last["terminated"].any()) and not bool(last["crash"].any()) and
+                                   int(last["subgoal_index"]) >= len(env.base_env.task.subgoals)))
+            lengths.append(td.shape[-1])
+    return {"return": float(np.mean(returns)), "success": float(np.mean(successes)), "crash": float(np.mean(crashes)),
+            "length": float(np.mean(lengths))}
+
+
+def make_logger(cfg: DictConfig, log_dir: Path):
+    """The TorchRL logger of ``cfg.logger`` (csv, wandb offline, tensorboard) writing under ``log_dir``."""
+    import inspect
+
+    target = hydra.utils.get_class(cfg.logger._target_)
+    params = inspect.signature(target.__init__).parameters
+    key = "log_dir" if "log_dir" in params else "save_dir"
+    return hydra.utils.instantiate(cfg.logger, exp_name=f"{cfg.algo.name}_seed{cfg.seed}", **{key: str(log_dir)})
+
+
+class Trainer:
+    """State of one training run; :meth:`run` trains to ``train.total_steps``."""
+
+    def __init__(self, cfg: DictConfig, run_dir: Path):
+        self.cfg, self.run_dir = cfg, Path(run_dir)
+        t = cfg.train
+        torch.set_num_threads(int(t.torch_threads))
+        seed = int(cfg.seed)
+        torch.manual_seed(seed)
+        np.random.seed(seed)
+        random.seed(seed)
+        self.env = make_train_env(cfg, int(t.num_envs), seed)
+        self.eval_env = make_train_env(cfg, None, seed + 10_000)
+        builder = hydra.utils.get_method(cfg.algo.builder)
+        self.parts: AlgoParts = builder(cfg.algo, self.env)
+        self.loss = self.parts.loss
+        lr = cfg.algo.lr
+        self.optimizers = {
+            name: torch.optim.Adam(params, lr=float(lr[name] if isinstance(lr, DictConfig) else lr))
+            for name, params in param_groups(self.loss).items()
+        }
+        self.buffer = ReplayBuffer(storage=LazyTensorStorage(int(t.buffer_size)), batch_size=int(t.batch_size))
+        self.step = 0
+        self.updates = 0
+        self.best = -math.inf
+        self.history: dict[str, list] = {"train": [], "eval": []}
+        self.ckpt_dir = self.run_dir / "checkpoints"
+        self._maybe_resume()
+        self.logger = make_logger(cfg, self.run_dir / "logs")
+
+    # ------------------------------------------------------------------ checkpoints
+    def state(self) -> dict:
+        return {
+            "format": FORMAT,
+            "step": self.step,
+            "updates": self.updates,
+            "best": self.best,
+            "loss": self.loss.state_dict(),
+            "optimizers": {k: o.state_dict() for k, o in self.optimizers.items()},
+            "rng": rng_state(),
+            "env_rng": [s.rng.bit_generator.state for s in self.env.base_env.sims],
+            "history": self.history,
+            "algo": self.cfg.algo.name,
+            "config": OmegaConf.to_yaml(self.cfg),
+        }
+
+    def load_state(self, ckpt: dict) -> None:
+        if ckpt.get("format") != FORMAT:
+            raise CheckpointError(f"checkpoint format {ckpt.get('format')} is not {FORMAT}")
+        if ckpt.get("algo") != self.cfg.algo.name:
+            raise CheckpointError(f"checkpoint is for algo {ckpt.get('algo')!r}, this run is {self.cfg.algo.name!r}")
+        self.loss.load_state_dict(ckpt["loss"])
+        if set(ckpt["optimizers"]) != set(self.optimizers):
+            raise CheckpointError(f"checkpoint optimizers {sorted(ckpt['optimizers'])} do not match {sorted(self.optimizers)}")
+        for k, o in self.optimizers.items():
+            o.load_state_dict(ckpt["optimizers"][k])
+        self.step, self.updates, self.best = int(ckpt["step"]), int(ckpt["updates"]), float(ckpt["best"])
+        self.history = ckpt["history"]
+        set_rng_state(ckpt["rng"])
+        for sim, st in zip(self.env.base_env.sims, ckpt["env_rng"]):
+            sim.rng.bit_generator.state = st
+
+    def save(self, name: str = "last.pt") -> None:
+        save_atomic(self.state(), self.ckpt_dir / name)
+        if name == "last.pt" and self.cfg.train.save_buffer and len(self.buffer):
+            tmp = self.ckpt_dir / "buffer.tmp"
+            self.buffer.dumps(tmp)
+            replace_dir_atomic(tmp, self.ckpt_dir / "buffer")
+
+    def _maybe_resume(self) -> None:
+        spec = self.cfg.train.resume
+        if not spec:
+            return
+        path = self.ckpt_dir / "last.pt" if spec == "auto" else Path(spec)
+        if spec == "auto" and not path.exists():
+            return
+        self.load_state(load_checkpoint(path))
+        buf = path.parent / "buffer"
+        if self.cfg.train.save_buffer and buf.exists():
+            self.buffer.loads(buf)
+        print(f"resumed from {path} at step {self.step} ({self.updates} updates, buffer {len(self.buffer)})")
+
+    # ------------------------------------------------------------------ training
+    def _update(self) -> dict[str, float]:
+        batch = self.buffer.sample()
+        losses = self.loss(batch)
+        total = sum(v for k, v in losses.items() if k.startswith("loss_"))
+        for o in self.optimizers.values():
+            o.zero_grad(set_to_none=True)
+        total.backward()
+        if self.cfg.train.grad_clip:
+            for group in param_groups(self.loss).values():
+                torch.nn.utils.clip_grad_norm_(group, float(self.cfg.train.grad_clip))
+        for o in self.optimizers.values():
+            o.step()
+        self.parts.target_updater.step()
+        self.updates += 1
+        return {k: float(v.detach()) for k, v in losses.items() if k.startswith("loss_") or k in ("alpha", "entropy")}
+
+    def run(self) -> dict:
+        t = self.cfg.train
+        total = int(t.total_steps)
+        remaining = total - self.step
+        if remaining <= 0:
+            print(f"nothing to do: step {self.step} >= total_steps {total}")
+            return self.summary()
+        n_envs = int(t.num_envs)
+        frames = int(t.frames_per_batch)
+        frames = max(n_envs, frames - frames % n_envs)
+        init_random = max(0, int(t.init_random_steps) - self.step)
+        collector = Collector(self.env, self.parts.policy, frames_per_batch=frames, total_frames=remaining + frames,
+                              init_random_frames=init_random if init_random > 0 else None, auto_register_policy_transforms=False)
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, initial=self.step, unit="step", dynamic_ncols=True, mininterval=2.0, disable=not t.progress_bar)
+        next_eval = (self.step // int(t.eval_every) + 1) * int(t.eval_every)
+        next_ckpt = (self.step // int(t.checkpoint_every) + 1) * int(t.checkpoint_every)
+        t0, step0 = time.time(), self.step
+        recent: list[float] = []
+        stats: dict[str, float] = {}
+        for data in collector:
+            data = data.reshape(-1)
+            self.buffer.extend(data.select(*self.loss.in_keys, strict=False))  # only what the loss reads
+            self.step += data.numel()
+            done = data["next", "done"].reshape(-1)
+            if done.any():
+                ep = data["next", "episode_reward"].reshape(-1)[done].tolist()
+                recent = (recent + ep)[-20:]
+                for r in ep:
+                    self.history["train"].append([self.step, r])
+                self.logger.log_scalar("train/episode_reward", float(np.mean(ep)), step=self.step)
+            if self.step >= int(t.init_random_steps) and len(self.buffer) >= int(t.batch_size):
+                n_updates = max(1, int(round(float(t.utd_ratio) * data.numel())))
+                for _ in range(n_updates):
+                    stats = self._update()
+                collector.update_policy_weights_()
+            if self.step >= next_eval or self.step >= total:
+                ev = evaluate_policy(self.eval_env, self.parts.eval_policy, int(t.eval_episodes), int(self.cfg.seed) + 10_000)
+                self.history["eval"].append([self.step, ev["return"], ev["success"], ev["crash"]])
+                for k, v in ev.items():
+                    self.logger.log_scalar(f"eval/{k}", v, step=self.step)
+                if ev["return"] > self.best:
+                    self.best = ev["return"]
+                    self.save("best.pt")
+                next_eval += int(t.eval_every)
+            if self.step >= next_ckpt or self.step >= total:
+                self.save("last.pt")
+                next_ckpt += int(t.checkpoint_every)
+            sps = (self.step - step0) / max(1e-9, time.time() - t0)
+            for k, v in stats.items():
+                self.logger.log_scalar(f"train/{k}", v, step=self.step)
+            bar.update(data.numel())
+            bar.set_postfix(sps=f"{sps:.0f}", ret=f"{np.mean(recent):.1f}" if recent else "-", best=f"{self.best:.1f}")
+            if self.step >= total:
+                break
+        collector.shutdown()
+        bar.close()
+        self.save("last.pt")
+        (self.run_dir / "history.json").write_text(json.dumps(self.history))
+        self.plot()
+        return self.summary()
+
+    def summary(self) -> dict:
+        return {"step": self.step, "updates": self.updates, "best_eval_return": self.best,
+                "last_eval": self.history["eval"][-1] if self.history["eval"] else None}
+
+    def plot(self) -> None:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(7, 4))
+        if self.history["train"]:
+            tr = np.asarray(self.history["train"])
+            k = max(1, len(tr) // 50)
+            smooth = np.convolve(tr[:, 1], np.ones(k) / k, mode="valid")
+            ax.plot(tr[k - 1:, 0], smooth, label=f"training episodes (mean of {k})", alpha=0.8)
+        if self.history["eval"]:
+            ev = np.asarray(self.history["eval"])
+            ax.plot(ev[:, 0], ev[:, 1], "o-", label=f"evaluation ({self.cfg.train.eval_episodes} episodes, deterministic)")
+        ax.set_xlabel("env steps")
+        ax.set_ylabel("episode return")
+        ax.set_title(f"{self.cfg.algo.name} on {self.cfg.world.name} (seed {self.cfg.seed})")
+        ax.grid(alpha=0.3)
+        ax.legend()
+        fig.tight_layout()
+        fig.savefig(self.run_dir / "learning_curve.png", dpi=110)
+        plt.close(fig)
+
+    def close(self) -> None:
+        self.env.close()
+        self.eval_env.close()
+
+
+def train(cfg: DictConfig, run_dir: Path) -> dict:
+    run_dir.mkdir(parents=True, exist_ok=True)
+    trainer = Trainer(cfg, run_dir)
+    try:
+        out = trainer.run()
+    finally:
+        trainer.close()
+    print(json.dumps(out))
+    return out
+
+
+@hydra.main(config_path=CONFIG_PATH, config_name="train", version_base="1.3")
+def main(cfg: DictConfig) -> float:
+    from hydra.core.hydra_config import HydraConfig
+
+    out = train(cfg, Path(HydraConfig.get().runtime.output_dir))
+    return out["best_eval_return"]
+
+
+if __name__ == "__main__":
+    main()
