@@ -2,5 +2,6 @@
 from .wheelchair_env import WheelchairEnv
 from .transforms import ObservationAssembler, ObsEntry, autonomous_observation
 from .factory import make_env
+from .discrete import DiscreteActions
 
-__all__ = ["WheelchairEnv", "ObservationAssembler", "ObsEntry", "autonomous_observation", "make_env"]
+__all__ = ["WheelchairEnv", "ObservationAssembler", "ObsEntry", "autonomous_observation", "make_env", "DiscreteActions"]

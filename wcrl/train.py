@@ -44,10 +44,15 @@ FORMAT = 1
 
 
 def make_train_env(cfg: DictConfig, num_envs: int | None, seed: int):
+    """The env of :func:`wcrl.envs.make_env` with episode statistics, then the algo's env transforms:
+    ``algo.env_transforms`` is a list of Hydra ``_target_`` configs (e.g. DQN's
+    ``wcrl.envs.DiscreteActions``), instantiated afresh for each env; missing or null is empty."""
     from wcrl.envs import make_env
 
     env = make_env(cfg, seed=seed, num_envs=num_envs)
     env.append_transform(Compose(RewardSum(in_keys=["reward"], out_keys=["episode_reward"]), StepCounter()))
+    for t_cfg in OmegaConf.select(cfg, "algo.env_transforms", default=None) or []:
+        env.append_transform(hydra.utils.instantiate(t_cfg))
     return env
 
 
@@ -198,12 +203,17 @@ class Trainer:
         next_eval = (self.step // int(t.eval_every) + 1) * int(t.eval_every)
         next_ckpt = (self.step // int(t.checkpoint_every) + 1) * int(t.checkpoint_every)
         t0, step0 = time.time(), self.step
+        on_collect = self.parts.on_collect
+        if on_collect is not None:  # exploration schedules resume from the saved step
+            on_collect(self.step)
         recent: list[float] = []
         stats: dict[str, float] = {}
         for data in collector:
             data = data.reshape(-1)
             self.buffer.extend(data.select(*self.loss.in_keys, strict=False))  # only what the loss reads
             self.step += data.numel()
+            if on_collect is not None:
+                on_collect(self.step)
             done = data["next", "done"].reshape(-1)
             if done.any():
                 ep = data["next", "episode_reward"].reshape(-1)[done].tolist()

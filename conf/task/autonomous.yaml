@@ -14,6 +14,8 @@ task:
   start_yaw_jitter_deg: 30.0
   start_goal_clearance: 1.0
   arena_clearance: 0.9
+  eval_start_jitter: 0.0
+  eval_yaw_jitter_deg: 0.0
 reward:
   mode: autonomous
   l_d: 5.0

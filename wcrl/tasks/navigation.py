@@ -42,6 +42,8 @@ class TaskConfig:
     start_yaw_jitter_deg: float = 30.0
     start_goal_clearance: float = 1.0  # m: a training start lies at least this far before its subgoal
     arena_clearance: float = 0.9  # m: start and goals this far from arena obstacles
+    eval_start_jitter: float = 0.0  # m: eval resets move the scenario start by up to this (x and y)
+    eval_yaw_jitter_deg: float = 0.0  # eval resets turn the start by up to this
 
     @classmethod
     def from_mapping(cls, cfg):
@@ -127,6 +129,19 @@ class NavigationTask:
         x, y, tangent = point_along(path, s_prev)
         return Pose2D(x, y, tangent)
 
+    def _jittered(self, start: Pose2D) -> Pose2D:
+        """The scenario start moved by the eval jitter (evaluation over many episodes, Sec. 3.5.2),
+        or unchanged when the jitter is zero or the moved pose is not free."""
+        j, yj = self.cfg.eval_start_jitter, math.radians(self.cfg.eval_yaw_jitter_deg)
+        if j <= 0 and yj <= 0:
+            return start
+        for _ in range(10):
+            dx, dy, dyaw = self.rng.uniform(-1, 1, size=3) * (j, j, yj)
+            pose = Pose2D(start.x + float(dx), start.y + float(dy), start.yaw + float(dyaw))
+            if self.sim.pose_is_free(pose):
+                return pose
+        return start
+
     def _arena_episode(self) -> tuple[Scenario, Pose2D]:
         spec = self.world.procedural
         if self.sim.arena is None or self._episodes % spec.respawn_every == 0:
@@ -152,7 +167,7 @@ class NavigationTask:
             pose = self._sample_train_start(scenario, k)
         else:
             scenario = self.world.scenario(self.cfg.scenario) if self.cfg.scenario else self.world.scenarios[0]
-            k, pose = 0, scenario.start
+            k, pose = 0, self._jittered(scenario.start)
         self._episodes += 1
         self.scenario, self.subgoals, self.index = scenario, list(scenario.subgoals), k
         reading = self.sim.reset(pose)

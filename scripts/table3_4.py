@@ -1,0 +1,41 @@
+"""Regenerate Table 3.4 (RL and RL(safe), training and unseen env) from a checkpoint.
+
+    python scripts/table3_4.py [--checkpoint policies/sac_wst/best.pt] [--episodes 100] [--out docs/results]
+
+Writes ``table3_4.md`` (wcrl's numbers with the thesis's in brackets) and, per world and variant,
+the evaluation folder (summary, episodes, trajectories on the map). The DWA/TEB rows come with
+the baselines issue.
+"""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from wcrl.evaluate import evaluate
+from wcrl.reproduce import eval_config, load_manifest, table_3_4
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main(argv=None) -> str:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--checkpoint", default=None, help="default: the 'baseline' entry of policies/manifest.yaml")
+    ap.add_argument("--episodes", type=int, default=100)
+    ap.add_argument("--max-steps", type=int, default=None)
+    ap.add_argument("--out", default=str(ROOT / "docs" / "results"))
+    args = ap.parse_args(argv)
+    ckpt = args.checkpoint or str(ROOT / load_manifest(ROOT / "policies" / "manifest.yaml")["baseline"])
+    out = Path(args.out)
+    results = {}
+    for world in ("wst_train", "wst_unseen"):
+        for variant, safety in (("RL", False), ("RL(safe)", True)):
+            folder = out / "table3_4" / f"{world}_{'safe' if safety else 'rl'}"
+            res = evaluate(eval_config(ckpt, world, args.episodes, safety, max_steps=args.max_steps), folder)
+            results[(world, variant)] = res["summary"]
+    text = table_3_4(results, out / "table3_4.md")
+    print(text)
+    return text
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,182 @@
+"""Evaluate a trained policy over many episodes per scenario (Sec. 3.5.2, Tables 3.4-3.5).
+
+    python -m wcrl.evaluate checkpoint=policies/sac_wst/best.pt world=wst_unseen eval.episodes=100
+    python -m wcrl.evaluate checkpoint=... eval.safety=true          # RL(safe): Sec. 3.5.2, Fig. 3.10
+
+The policy is rebuilt from the configuration stored in the checkpoint (algo, sensors, robot, so
+the observation is assembled exactly as in training); ``world`` and the ``eval`` block come from
+the command line. Each episode starts at the scenario's start pose moved by a small jitter
+(``eval.start_jitter``, ``eval.yaw_jitter_deg``: with a deterministic policy and a deterministic
+simulator, 100 episodes from one pose would be 100 copies of one) and runs the scenario's
+subgoals in order.
+
+Per scenario: full-scenario success, goal success (reached subgoals / subgoals), collisions per
+episode, completion time in seconds and in steps (successful episodes), episode reward, mean
+clearance; plus the policy's decision latency at batch 1 (p50/p99) and its control rate.
+Written as ``eval_summary.{csv,md,json}``, ``eval_episodes.csv`` and ``trajectories.png``.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import time
+from pathlib import Path
+
+import hydra
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+from tensordict.nn import TensorDictSequential
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from .checkpoint import load_checkpoint
+from .config import CONFIG_PATH, register_resolvers
+
+register_resolvers()
+
+SUMMARY_COLUMNS = ["world", "scenario", "policy", "episodes", "full_success", "goal_success", "collisions_per_episode",
+                   "time_s", "steps", "reward", "mean_clearance_m"]
+
+
+def policy_config(ckpt: dict, world: DictConfig | None = None, task_overrides: dict | None = None) -> DictConfig:
+    """The training config stored in a checkpoint, with the world (and task fields) replaced."""
+    cfg = OmegaConf.create(ckpt["config"])
+    OmegaConf.set_struct(cfg, False)
+    if world is not None:
+        cfg.world = world
+    for k, v in (task_overrides or {}).items():
+        cfg.task.task[k] = v
+    return cfg
+
+
+def load_policy(checkpoint: str | Path, world: DictConfig | None = None, task_overrides: dict | None = None, num_envs=None):
+    """(env, policy, cfg) for a checkpoint: the env built as in training, the policy with its weights."""
+    from .train import make_train_env
+
+    ckpt = load_checkpoint(checkpoint)
+    cfg = policy_config(ckpt, world, task_overrides)
+    env = make_train_env(cfg, num_envs, int(cfg.seed))
+    builder = hydra.utils.get_method(cfg.algo.builder)
+    parts = builder(cfg.algo, env)
+    parts.loss.load_state_dict(ckpt["loss"])
+    parts.eval_policy.eval()
+    return env, parts.eval_policy, cfg
+
+
+def decision_latency(policy, env, samples: int = 1000) -> dict[str, float]:
+    """p50 / p99 wall time of one policy decision at batch 1 (no env step), and the rate."""
+    td = env.reset()
+    times = []
+    with torch.no_grad():
+        for i in range(samples + 20):
+            t0 = time.perf_counter()
+            policy(td.clone(False))
+            if i >= 20:
+                times.append(time.perf_counter() - t0)
+    p50, p99 = np.percentile(times, [50, 99])
+    return {"p50_ms": 1e3 * p50, "p99_ms": 1e3 * p99, "rate_hz": 1.0 / p50}
+
+
+def run_episodes(env, policy, scenario: str, episodes: int, deterministic: bool) -> list[dict]:
+    env.base_env.set_scenario(scenario)
+    dt = env.base_env.sim.physics.control_period
+    max_steps = env.base_env.task.max_steps
+    rows = []
+    etype = ExplorationType.DETERMINISTIC if deterministic else ExplorationType.RANDOM
+    with set_exploration_type(etype), torch.no_grad():
+        for ep in range(episodes):
+            td = env.rollout(max_steps, policy, break_when_any_done=True)
+            nxt = td["next"]
+            n_goals = len(env.base_env.task.subgoals)
+            reached = int(nxt["subgoal_index"][-1])
+            crashed = bool(nxt["crash"][-1])
+            success = reached >= n_goals and not crashed
+            rows.append({
+                "scenario": scenario, "episode": ep, "success": success, "goals_reached": reached, "n_goals": n_goals,
+                "collisions": int(nxt["crash"].sum()), "steps": td.shape[-1], "time_s": td.shape[-1] * dt,
+                "reward": float(nxt["reward"].sum()), "mean_clearance_m": float(nxt["clearance"].mean()),
+                "safety_stops": int(td["safety_stop"].sum()) if "safety_stop" in td.keys() else 0,
+                "xy": nxt["true_pose"][:, :2].numpy(), "crash_xy": nxt["true_pose"][nxt["crash"].squeeze(-1), :2].numpy(),
+            })
+    return rows
+
+
+def summarise(rows: list[dict], world: str, policy_name: str) -> dict:
+    ok = [r for r in rows if r["success"]]
+    return {
+        "world": world, "scenario": rows[0]["scenario"], "policy": policy_name, "episodes": len(rows),
+        "full_success": float(np.mean([r["success"] for r in rows])),
+        "goal_success": float(np.mean([r["goals_reached"] / r["n_goals"] for r in rows])),
+        "collisions_per_episode": float(np.mean([r["collisions"] for r in rows])),
+        "time_s": float(np.mean([r["time_s"] for r in ok])) if ok else float("nan"),
+        "steps": float(np.mean([r["steps"] for r in rows])),
+        "reward": float(np.mean([r["reward"] for r in rows])),
+        "mean_clearance_m": float(np.mean([r["mean_clearance_m"] for r in rows])),
+    }
+
+
+def write_tables(summary: list[dict], episodes: list[dict], out: Path, extra: dict) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "eval_summary.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=SUMMARY_COLUMNS)
+        w.writeheader()
+        w.writerows(summary)
+    cols = [c for c in episodes[0] if c not in ("xy", "crash_xy")] if episodes else []
+    with open(out / "eval_episodes.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=cols)
+        w.writeheader()
+        w.writerows([{c: r[c] for c in cols} for r in episodes])
+    lines = ["| " + " | ".join(SUMMARY_COLUMNS) + " |", "|" + "---|" * len(SUMMARY_COLUMNS)]
+    for r in summary:
+        lines.append("| " + " | ".join(f"{r[c]:.3f}" if isinstance(r[c], float) else str(r[c]) for c in SUMMARY_COLUMNS) + " |")
+    lines += ["", f"Decision latency at batch 1: p50 {extra['p50_ms']:.3f} ms, p99 {extra['p99_ms']:.3f} ms ({extra['rate_hz']:.0f} Hz)."]
+    (out / "eval_summary.md").write_text("\n".join(lines) + "\n")
+    (out / "eval_summary.json").write_text(json.dumps({"summary": summary, "latency": extra}, indent=2))
+
+
+def evaluate(cfg: DictConfig, out_dir: Path) -> dict:
+    e = cfg.eval
+    overrides = {"reset_mode": "eval", "eval_start_jitter": float(e.start_jitter), "eval_yaw_jitter_deg": float(e.yaw_jitter_deg)}
+    if e.max_steps:
+        overrides["max_steps"] = int(e.max_steps)
+    env, policy, pcfg = load_policy(cfg.checkpoint, cfg.world, overrides)
+    env.set_seed(int(cfg.seed))
+    name = pcfg.algo.name
+    if e.safety:
+        from .safety import SafetyFilter
+
+        base = env.base_env
+        key = base.range_keys[0]
+        r = base.sim.robot
+        policy = TensorDictSequential(policy, SafetyFilter(base.sim.layouts[key], r.max_linear_speed, r.max_angular_speed, float(e.safety_range), key))
+        name += "(safe)"
+    world = env.base_env.world
+    names = list(e.scenarios) if e.scenarios else [s.name for s in world.scenarios if s.train]
+    deterministic = bool(e.deterministic) and not e.safety  # Sec. 3.5.2: the safe variant samples
+    summary, episodes = [], []
+    for sc in names:
+        rows = run_episodes(env, policy, sc, int(e.episodes), deterministic)
+        episodes += rows
+        summary.append(summarise(rows, world.name, name))
+        print(" ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in summary[-1].items()))
+    latency = decision_latency(policy, env, int(e.latency_samples))
+    write_tables(summary, episodes, out_dir, latency)
+    from .render import save_world_png
+
+    show = [r for r in episodes if r["episode"] < int(e.draw_episodes)]
+    trajs = [{"xy": r["xy"], "label": f"{r['scenario']} #{r['episode']} ({r['goals_reached']}/{r['n_goals']})", "crashes": r["crash_xy"]} for r in show]
+    save_world_png(world, out_dir / "trajectories.png", trajectories=trajs, title=f"{name} on {world.name}")
+    env.close()
+    print(f"latency p50 {latency['p50_ms']:.3f} ms p99 {latency['p99_ms']:.3f} ms; wrote {out_dir / 'eval_summary.md'}")
+    return {"summary": summary, "latency": latency}
+
+
+@hydra.main(config_path=CONFIG_PATH, config_name="evaluate", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    from hydra.core.hydra_config import HydraConfig
+
+    evaluate(cfg, Path(HydraConfig.get().runtime.output_dir))
+
+
+if __name__ == "__main__":
+    main()
