@@ -93,7 +93,10 @@ class DiscreteActions(Transform):
         else:
             if action.shape[-1] != self.n:
                 raise ValueError(f"one-hot action must have {self.n} entries, got shape {tuple(action.shape)}")
-            idx = action.long().argmax(-1)
+            a = action.long()
+            if (a.sum(-1) < 1).any():  # e.g. QValueActor's one-hot of NaN action values
+                raise ValueError("one-hot action with no entry set (NaN action values?)")
+            idx = a.argmax(-1)  # the first of tied entries (QValueActor marks every maximum)
         if ((idx < 0) | (idx >= self.n)).any():
             raise ValueError(f"action index out of range [0, {self.n}): {idx.tolist()}")
         return idx

@@ -2,11 +2,12 @@
 
 A builder takes the algo config and the training env and returns :class:`AlgoParts`: the
 exploration policy the collector runs, the deterministic policy for evaluation, the TorchRL loss
-(instantiated from ``algo.loss`` with Hydra, so swapping the loss is one config choice), and the
-target-network updater, and optionally a per-batch hook (``on_collect``, e.g. the epsilon schedule
-of DQN). Env transforms an algorithm needs (DQN: :class:`wcrl.envs.DiscreteActions`) are listed in
-``algo.env_transforms`` and applied by :func:`wcrl.train.make_train_env`. The training loop (:mod:`wcrl.train`) is generic over these parts and
-builds one optimizer per parameter group of the loss (:func:`param_groups`).
+(instantiated from ``algo.loss`` with Hydra, so swapping the loss is one config choice), the
+target-network updater and optionally a per-batch hook (``on_collect``: DQN's epsilon schedule).
+Env transforms an algorithm needs (DQN: :class:`wcrl.envs.DiscreteActions`) are listed in
+``algo.env_transforms`` and applied by :func:`wcrl.train.make_train_env` to the training and the
+evaluation env. The training loop (:mod:`wcrl.train`) is generic over these parts and builds one
+optimizer per parameter group of the loss (:func:`param_groups`).
 """
 from __future__ import annotations
 
@@ -19,8 +20,8 @@ from omegaconf import DictConfig
 from torch import nn
 from tensordict.nn import TensorDictSequential
 from torchrl.data import OneHot
-from torchrl.modules import DuelingMlpDQNet, EGreedyModule, QValueActor
-from torchrl.objectives import DQNLoss as _TorchRLDQNLoss
+from torchrl.modules import EGreedyModule, QValueActor
+from torchrl.modules.models import DuelingMlpDQNet
 from torchrl.objectives import LossModule, SoftUpdate
 
 from .models import _activation, sac_actor_critic
@@ -62,20 +63,6 @@ def build_sac(algo: DictConfig, env) -> AlgoParts:
     with torch.no_grad():  # materialise any lazy layer
         actor(env.fake_tensordict().reshape(-1)[:1])
     return AlgoParts(policy=actor, eval_policy=actor, loss=loss, target_updater=updater, actor=actor)
-
-
-class DQNLoss(_TorchRLDQNLoss):
-    """TorchRL's :class:`~torchrl.objectives.DQNLoss`, its loss reported as ``loss_qvalue``.
-
-    TorchRL's DQNLoss returns its only loss under the key ``"loss"``, and the generic loop of
-    :mod:`wcrl.train` sums the ``"loss_*"`` entries (the SAC convention): without the rename the
-    total would be 0 and nothing would be trained."""
-
-    def forward(self, tensordict):
-        out = super().forward(tensordict)
-        if "loss" in out.keys():
-            out.rename_key_("loss", "loss_qvalue")
-        return out
 
 
 def linear_epsilon(eps_init: float, eps_end: float, annealing_steps: int, steps: int) -> float:

@@ -79,10 +79,21 @@ def make_logger(cfg: DictConfig, log_dir: Path):
     """The TorchRL logger of ``cfg.logger`` (csv, wandb offline, tensorboard) writing under ``log_dir``."""
     import inspect
 
-    target = hydra.utils.get_class(cfg.logger._target_)
+    try:
+        target = hydra.utils.get_class(cfg.logger._target_)
+        if "Tensorboard" in cfg.logger._target_:
+            import tensorboard  # noqa: F401
+    except ImportError as exc:
+        raise ImportError(f"logger={cfg.logger._target_.split('.')[-1]} needs an extra package: {exc} "
+                          "(pip install 'wcrl[tensorboard]' for TensorBoard)") from exc
     params = inspect.signature(target.__init__).parameters
     key = "log_dir" if "log_dir" in params else "save_dir"
     return hydra.utils.instantiate(cfg.logger, exp_name=f"{cfg.algo.name}_seed{cfg.seed}", **{key: str(log_dir)})
+
+
+def _is_loss(key: str) -> bool:
+    """Loss entries to add up: TorchRL names them ``loss_*`` (SAC) or ``loss`` (DQN)."""
+    return key == "loss" or key.startswith("loss_")
 
 
 class Trainer:
@@ -127,6 +138,7 @@ class Trainer:
             "rng": rng_state(),
             "env_rng": [s.rng.bit_generator.state for s in self.env.base_env.sims],
             "history": self.history,
+            "updater_counter": int(getattr(self.parts.target_updater, "counter", 0)),
             "algo": self.cfg.algo.name,
             "config": OmegaConf.to_yaml(self.cfg),
         }
@@ -136,13 +148,18 @@ class Trainer:
             raise CheckpointError(f"checkpoint format {ckpt.get('format')} is not {FORMAT}")
         if ckpt.get("algo") != self.cfg.algo.name:
             raise CheckpointError(f"checkpoint is for algo {ckpt.get('algo')!r}, this run is {self.cfg.algo.name!r}")
-        self.loss.load_state_dict(ckpt["loss"])
+        try:
+            self.loss.load_state_dict(ckpt["loss"])
+        except RuntimeError as exc:  # shapes or names that do not fit this run's networks
+            raise CheckpointError(f"checkpoint does not fit this run's {self.cfg.algo.name} networks (model config changed?): {exc}") from exc
         if set(ckpt["optimizers"]) != set(self.optimizers):
             raise CheckpointError(f"checkpoint optimizers {sorted(ckpt['optimizers'])} do not match {sorted(self.optimizers)}")
         for k, o in self.optimizers.items():
             o.load_state_dict(ckpt["optimizers"][k])
         self.step, self.updates, self.best = int(ckpt["step"]), int(ckpt["updates"]), float(ckpt["best"])
         self.history = ckpt["history"]
+        if "updater_counter" in ckpt and hasattr(self.parts.target_updater, "counter"):
+            self.parts.target_updater.counter = int(ckpt["updater_counter"])  # HardUpdate's interval phase
         set_rng_state(ckpt["rng"])
         for sim, st in zip(self.env.base_env.sims, ckpt["env_rng"]):
             sim.rng.bit_generator.state = st
@@ -161,7 +178,11 @@ class Trainer:
         path = self.ckpt_dir / "last.pt" if spec == "auto" else Path(spec)
         if spec == "auto" and not path.exists():
             return
-        self.load_state(load_checkpoint(path))
+        try:
+            self.load_state(load_checkpoint(path))
+        except CheckpointError as exc:
+            self.close()
+            raise CheckpointError(f"{path}: {exc}") from exc
         buf = path.parent / "buffer"
         if self.cfg.train.save_buffer and buf.exists():
             self.buffer.loads(buf)
@@ -171,7 +192,7 @@ class Trainer:
     def _update(self) -> dict[str, float]:
         batch = self.buffer.sample()
         losses = self.loss(batch)
-        total = sum(v for k, v in losses.items() if k.startswith("loss_"))
+        total = sum(v for k, v in losses.items() if _is_loss(k))
         for o in self.optimizers.values():
             o.zero_grad(set_to_none=True)
         total.backward()
@@ -182,7 +203,7 @@ class Trainer:
             o.step()
         self.parts.target_updater.step()
         self.updates += 1
-        return {k: float(v.detach()) for k, v in losses.items() if k.startswith("loss_") or k in ("alpha", "entropy")}
+        return {k: float(v.detach()) for k, v in losses.items() if _is_loss(k) or k in ("alpha", "entropy")}
 
     def run(self) -> dict:
         t = self.cfg.train
@@ -241,6 +262,7 @@ class Trainer:
             sps = (self.step - step0) / max(1e-9, time.time() - t0)
             for k, v in stats.items():
                 self.logger.log_scalar(f"train/{k}", v, step=self.step)
+            stats = {}
             bar.update(data.numel())
             bar.set_postfix(sps=f"{sps:.0f}", ret=f"{np.mean(recent):.1f}" if recent else "-", best=f"{self.best:.1f}")
             if self.step >= total:

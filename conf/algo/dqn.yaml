@@ -14,7 +14,7 @@ model:
   head_hidden: [256]   # hidden layers of the value and the advantage stream each
   activation: relu
 loss:
-  _target_: wcrl.algos.DQNLoss   # torchrl.objectives.DQNLoss reporting its loss as loss_qvalue
+  _target_: torchrl.objectives.DQNLoss
   _partial_: true
   double_dqn: true
   delay_value: true

@@ -1,0 +1,486 @@
+"""SAC loss with the same math as TorchRL's ``SACLoss`` (v2), computed faster on CPU.
+
+:class:`FastSACLoss` subclasses :class:`torchrl.objectives.SACLoss`: same constructor, same
+parameters and target buffers (``actor_network_params``, ``qvalue_network_params`` stacked
+``[num_qvalue_nets, ...]``, ``log_alpha``, ``target_qvalue_network_params``), same value estimator
+(``make_value_estimator(gamma=...)``), same ``in_keys``/``out_keys``, same ``state_dict`` (a
+checkpoint of one loads into the other), and it works unchanged with ``SoftUpdate(loss, tau)`` and
+:func:`wcrl.algos.param_groups`. Only ``forward`` differs, and only in how it computes.
+
+What it computes (Sec. 3.4.2, Eq. 3.23-3.24 of the thesis; SAC v2, no value network). For a batch
+of transitions (s, a, r, s', d), d = ``("next", "terminated")``, with a' ~ pi(.|s') and a~ ~ pi(.|s)
+reparameterised (TorchRL's ``TanhNormal``: a = tanh(mu + sigma * eps), eps ~ N(0, I)):
+
+    y           = r + gamma (1 - d) ( min_i Qbar_i(s', a') - alpha log pi(a'|s') )       (3.23)
+    loss_qvalue = mean_batch  sum_i dist(Q_i(s, a), y)     dist: l2 / l1 / smooth_l1      (3.23)
+    loss_actor  = mean_batch ( alpha log pi(a~|s) - min_i Q_i(s, a~) )                     (3.24)
+    loss_alpha  = mean_batch ( -log_alpha (log pi(a~|s) + target_entropy) )
+
+with alpha = exp(log_alpha) detached, target_entropy = -action_dim for ``"auto"``, Qbar_i the target
+critics and no gradient through y; the critics are detached in loss_actor and log pi in loss_alpha,
+so loss_qvalue trains the critics only, loss_actor the actor only and loss_alpha the temperature
+only. The output TensorDict has loss_actor, loss_qvalue, loss_alpha, alpha and entropy
+(-mean log pi(a~|s)); the per-sample ``td_error`` (max_i |Q_i(s, a) - y|) is written into the input
+TensorDict, as SACLoss does. The random draws are SACLoss's (the eps of s' first, then the eps of
+s), so seeded alike both give the same losses and gradients up to float rounding.
+
+How it differs from SACLoss: speed only. ``forward`` is one ``torch.autograd.Function`` with a
+hand-written backward, in place of TensorDict, vmap and distribution code differentiated by autograd:
+
+- the K twin critics are one batched MLP over the stacked weights SACLoss holds anyway: the first
+  layer of all K critics is one matmul (weights viewed as ``[K*H, in]``), the next ones
+  ``torch.baddbmm``; Q(s, a) and Q(s, a~) go through the online critics in one call (2B rows),
+  Qbar(s', a') through the target critics in another;
+- the actor runs once, on the concatenated batch [s'; s];
+- the backward computes only what the three losses need: the critics' weight gradients from the
+  Q(s, a) rows; for loss_actor, d min_i Q_i(s, a~) / d a~ through, for each sample, the one critic
+  that attains the min (the others contribute exactly zero), which is half the matmul work of
+  differentiating all K critics, and no critic weight gradients; the actor's gradients from the s
+  rows; each elementwise backward step is one fused op (``threshold_backward``, ``softplus_backward``);
+- the parameter tensors are looked up once and cached (dropped on ``.to()`` and ``load_state_dict``).
+
+Anything the fast path does not cover goes to ``SACLoss.forward`` (same results at TorchRL's speed,
+with one warning): a value network (v1), a value estimator other than TD(0) (or with
+``average_rewards``), ``reduction`` other than "mean", prioritized weights or loss masks in the
+batch, ``skip_done_states``, ``steps_to_next_obs``, a batch that is not 1-D, or networks other than
+an MLP (Linear layers, ReLU or Tanh between them) -> ``NormalParamExtractor`` with a (biased)
+softplus -> ``TanhNormal`` for the actor and an MLP over the concatenated in_keys for the critic.
+:meth:`FastSACLoss.fast_path_reason` says which applies.
+
+``compile=True`` runs the forward and backward kernels through ``torch.compile`` (inductor fuses
+the elementwise work). The first update then takes tens of seconds to compile, so it is off by
+default; ``scripts/bench_sac.py --compile`` measures whether it pays on a given CPU.
+"""
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import NormalParamExtractor, TensorDictModule, biased_softplus, dispatch
+from torch import Tensor, nn
+from torchrl.modules import TanhNormal
+from torchrl.objectives import SACLoss
+from torchrl.objectives.value import TD0Estimator
+
+__all__ = ["FastSACLoss"]
+
+_ACTS = {nn.ReLU: "relu", nn.Tanh: "tanh"}
+_LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
+_LOG2 = math.log(2.0)
+_aten = torch.ops.aten
+
+
+# ------------------------------------------------------------------------------------ network plan
+@dataclass(frozen=True)
+class _MLP:
+    weights: tuple  # param key of each Linear's weight
+    biases: tuple  # param key of each Linear's bias, or None
+    act: str  # "relu" | "tanh"
+
+
+@dataclass(frozen=True)
+class _Plan:
+    obs_key: object  # the actor's one in_key
+    q_keys: tuple  # the critic's in_keys, concatenated in this order
+    q_action_pos: int  # where the action is among them
+    actor: _MLP
+    critic: _MLP
+    sp_bias: float  # scale = max(softplus(raw + sp_bias) + sp_min, scale_lb)
+    sp_min: float
+    scale_lb: float
+    safe_tanh: bool
+    low: tuple | None  # action bounds when not [-1, 1]
+    high: tuple | None
+    n_act: int
+
+
+def _mlp_plan(seq: nn.Module, names: dict) -> _MLP | None:
+    if not isinstance(seq, nn.Sequential) or not len(seq) or not isinstance(seq[-1], nn.Linear):
+        return None
+    acts, ws, bs = set(), [], []
+    for i, m in enumerate(seq):
+        if i % 2 == 0:
+            if not isinstance(m, nn.Linear):
+                return None
+            key = tuple(names[id(m)].split("."))
+            ws.append(key + ("weight",))
+            bs.append(key + ("bias",) if m.bias is not None else None)
+        elif type(m) in _ACTS:
+            acts.add(_ACTS[type(m)])
+        else:
+            return None
+    if len(acts) > 1:
+        return None
+    return _MLP(tuple(ws), tuple(bs), acts.pop() if acts else "relu")
+
+
+def _make_plan(loss: SACLoss, actor: nn.Module, qvalue: nn.Module) -> tuple[_Plan | None, str]:
+    """Describe the networks for the fast path, or return (None, why not)."""
+    mods = list(getattr(actor, "module", []) or [])
+    if len(mods) != 2 or not isinstance(mods[0], TensorDictModule):
+        return None, "the actor is not a ProbabilisticActor over one TensorDictModule"
+    tdm, prob = mods
+    if getattr(prob, "distribution_class", None) is not TanhNormal:
+        return None, "the actor's distribution is not TanhNormal"
+    kw = dict(getattr(prob, "distribution_kwargs", None) or {})
+    if kw.pop("tanh_loc", False) or kw.pop("event_dims", None) not in (1, None):
+        return None, "TanhNormal with tanh_loc or event_dims != 1"
+    safe = bool(kw.pop("safe_tanh", True))
+    kw.pop("upscale", None)  # only used with tanh_loc
+    low, high = kw.pop("low", -1.0), kw.pop("high", 1.0)
+    if kw:
+        return None, f"TanhNormal arguments {sorted(kw)}"
+    if list(prob.in_keys) != ["loc", "scale"] or list(tdm.out_keys) != ["loc", "scale"] or len(tdm.in_keys) != 1:
+        return None, "the actor's keys"
+    if prob.out_keys[0] != loss.tensor_keys.action:
+        return None, "the actor's action key"
+    net = tdm.module
+    if not (isinstance(net, nn.Sequential) and len(net) == 2 and isinstance(net[1], NormalParamExtractor)):
+        return None, "the actor is not MLP -> NormalParamExtractor"
+    ext, sm = net[1], net[1].scale_mapping
+    if isinstance(sm, biased_softplus):
+        sp_bias, sp_min = float(sm.bias), float(sm.min_val)
+    elif sm is torch.nn.functional.softplus:
+        sp_bias, sp_min = 0.0, 0.0
+    else:
+        return None, "the actor's scale mapping is not a (biased) softplus"
+    a_mlp = _mlp_plan(net[0], {id(m): n for n, m in actor.named_modules()})
+    if a_mlp is None:
+        return None, "the actor's network is not a plain MLP"
+    if not isinstance(qvalue, TensorDictModule) or len(qvalue.out_keys) != 1:
+        return None, "the critic is not a TensorDictModule"
+    q_mlp = _mlp_plan(qvalue.module, {id(m): n for n, m in qvalue.named_modules()})
+    if q_mlp is None:
+        return None, "the critic's network is not a plain MLP"
+    q_keys = tuple(qvalue.in_keys)
+    if loss.tensor_keys.action not in q_keys or qvalue.out_keys[0] != loss.tensor_keys.state_action_value:
+        return None, "the critic's keys"
+    n_out = net[0][-1].out_features
+    if n_out % 2:
+        return None, "odd actor output"
+    low_t = torch.as_tensor(low, dtype=torch.float64).expand(n_out // 2)
+    high_t = torch.as_tensor(high, dtype=torch.float64).expand(n_out // 2)
+    trivial = bool((low_t == -1).all() and (high_t == 1).all())
+    plan = _Plan(obs_key=tdm.in_keys[0], q_keys=q_keys, q_action_pos=q_keys.index(loss.tensor_keys.action), actor=a_mlp, critic=q_mlp, sp_bias=sp_bias,
+                 sp_min=sp_min, scale_lb=float(ext.scale_lb), safe_tanh=safe,
+                 low=None if trivial else tuple(low_t.tolist()), high=None if trivial else tuple(high_t.tolist()),
+                 n_act=n_out // 2)
+    return plan, ""
+
+
+# ------------------------------------------------------------------------------------ kernels
+def _act_(x: Tensor, act: str) -> Tensor:
+    return x.relu_() if act == "relu" else x.tanh_()
+
+
+def _act_bwd(g: Tensor, out: Tensor, act: str) -> Tensor:
+    """Gradient w.r.t. the pre-activation given the activation's output (as autograd does)."""
+    return _aten.threshold_backward(g, out, 0) if act == "relu" else _aten.tanh_backward(g, out)
+
+
+def _mlp_fwd(x: Tensor, ws, bs, act: str) -> list[Tensor]:
+    """Plain MLP; returns every layer's output (activated, except the last)."""
+    outs, h = [], x
+    for i, (w, b) in enumerate(zip(ws, bs)):
+        h = torch.addmm(b, h, w.t()) if b is not None else h @ w.t()
+        if i < len(ws) - 1:
+            h = _act_(h, act)
+        outs.append(h)
+    return outs
+
+
+def _mlp_bwd(g: Tensor, x: Tensor, outs, ws, bs, act: str) -> list:
+    """[dW0, db0, dW1, ...] of a plain MLP given d loss / d output ``g`` (no input gradient)."""
+    n = len(ws)
+    grads: list = [None] * (2 * n)
+    for i in range(n - 1, -1, -1):
+        grads[2 * i] = g.t() @ (outs[i - 1] if i else x)
+        if bs[i] is not None:
+            grads[2 * i + 1] = g.sum(0)
+        if i:
+            g = _act_bwd(g @ ws[i], outs[i - 1], act)
+    return grads
+
+
+def _ens_fwd(x: Tensor, ws, bs, act: str) -> list[Tensor]:
+    """K stacked MLPs (weights ``[K, out, in]``) on one input ``x`` ``[N, in]``; outputs ``[K, N, .]``."""
+    k, n = ws[0].shape[0], x.shape[0]
+    w0 = ws[0].reshape(-1, ws[0].shape[-1])  # all K first layers as one [K*H, in] matmul
+    h = torch.addmm(bs[0].reshape(-1), x, w0.t()) if bs[0] is not None else x @ w0.t()
+    h = h.view(n, k, -1).transpose(0, 1)  # [K, N, H], strided
+    if len(ws) > 1:
+        h = _act_(h, act)
+    outs = [h]
+    for i in range(1, len(ws)):
+        w, b = ws[i], bs[i]
+        h = torch.baddbmm(b.unsqueeze(1), h, w.transpose(1, 2)) if b is not None else torch.bmm(h, w.transpose(1, 2))
+        if i < len(ws) - 1:
+            h = _act_(h, act)
+        outs.append(h)
+    return outs
+
+
+def _q_input(plan: _Plan, parts: list, action: Tensor) -> Tensor:
+    if len(parts) == 1:
+        return action
+    xs = list(parts)
+    xs[plan.q_action_pos] = action
+    return torch.cat(xs, -1)
+
+
+def _forward_kernel(plan: _Plan, lossfn: str, obs, nobs, q_cur, q_next, act, reward, not_term, eps, log_alpha,
+                    alpha, target_entropy, gamma, a_w, a_b, q_w, q_b, t_w, t_b):
+    """Losses and everything the backward needs (no autograd)."""
+    B, na = obs.shape[0], plan.n_act
+    # actor on [s'; s]
+    xa = torch.cat([nobs, obs], 0)
+    a_outs = _mlp_fwd(xa, a_w, a_b, plan.actor.act)
+    out = a_outs[-1]
+    loc, raw = out[:, :na], out[:, na:]
+    u = raw + plan.sp_bias
+    sp = torch.nn.functional.softplus(u)
+    if plan.sp_min:
+        sp = sp + plan.sp_min
+    scale = sp.clamp_min(plan.scale_lb)
+    pre = loc + eps * scale  # Normal.rsample
+    th = pre.tanh()
+    if plan.safe_tanh:  # TorchRL's SafeTanhTransform
+        lim = 1.0 - torch.finfo(th.dtype).resolution
+        th = th.clamp_(-lim, lim)
+    # log N(pre; loc, scale) (with (pre - loc) / scale = eps) - log|d tanh / d pre|
+    logn = (eps * eps).mul_(-0.5).sub_(scale.log()).sub_(_LOG_SQRT_2PI)
+    ladj = 2.0 * ((_LOG2 - pre) - torch.nn.functional.softplus(-2.0 * pre))  # TanhTransform
+    logp = (logn - ladj).sum(-1)
+    if plan.low is not None:
+        low = torch.tensor(plan.low, dtype=th.dtype, device=th.device)
+        half = (torch.tensor(plan.high, dtype=th.dtype, device=th.device) - low) / 2
+        action = th * half + (low + half)
+        logp = logp - half.abs().log().sum()
+    else:
+        half, action = None, th
+    a_next, a_pi = action[:B], action[B:]
+    logp_next, logp_pi = logp[:B], logp[B:]
+    # critics: online on [(s, a); (s, a~)], target on (s', a')
+    xq = torch.cat([_q_input(plan, q_cur, act), _q_input(plan, q_cur, a_pi)], 0)
+    xt = _q_input(plan, q_next, a_next)
+    q_outs = _ens_fwd(xq, q_w, q_b, plan.critic.act)
+    t_out = _ens_fwd(xt, t_w, t_b, plan.critic.act)[-1].squeeze(-1)  # [K, B]
+    qall = q_outs[-1].squeeze(-1)  # [K, 2B]
+    q_data, q_pi = qall[:, :B], qall[:, B:]
+    next_value = (t_out - alpha * logp_next).min(0)[0]
+    target = reward + gamma * not_term * next_value  # TD(0), as TorchRL's td0_return_estimate
+    diff = q_data - target
+    if lossfn == "l2":
+        dist = diff * diff
+    elif lossfn == "l1":
+        dist = diff.abs()
+    else:
+        dist = torch.nn.functional.smooth_l1_loss(q_data, target.expand_as(q_data), reduction="none")
+    loss_q = dist.sum(0).mean()
+    min_q_pi, k_pi = q_pi.min(0)
+    loss_actor = (alpha * logp_pi - min_q_pi).mean()
+    loss_alpha = (-log_alpha * (logp_pi + target_entropy)).mean()
+    entropy = -logp_pi.mean()
+    td_error = diff.abs().max(0)[0]
+    saved = (xa, xq, eps, u, sp, scale, pre, th, diff, k_pi, logp_pi, half, a_outs, q_outs)
+    return (loss_actor, loss_q, loss_alpha, entropy, td_error), saved
+
+
+def _backward_kernel(plan: _Plan, lossfn: str, saved, g_actor, g_q, g_alpha, alpha, target_entropy, a_w, a_b, q_w,
+                     q_b, act_col: int):
+    xa, xq, eps, u, sp, scale, pre, th, diff, k_pi, logp_pi, half, a_outs, q_outs = saved
+    B, na, act_q = diff.shape[1], plan.n_act, plan.critic.act
+    K, nl = q_w[0].shape[0], len(q_w)
+    # ---- critics: d loss_qvalue / d theta_Q, from the Q(s, a) rows only
+    if lossfn == "l2":
+        g = diff * (g_q * (2.0 / B))
+    elif lossfn == "l1":
+        g = diff.sign() * (g_q / B)
+    else:
+        g = diff.clamp(-1.0, 1.0) * (g_q / B)
+    g = g.unsqueeze(-1)  # [K, B, 1]
+    q_grads: list = [None] * (2 * nl)
+    for i in range(nl - 1, -1, -1):
+        inp = q_outs[i - 1][:, :B] if i else xq[:B].expand(K, B, xq.shape[-1])
+        q_grads[2 * i] = torch.bmm(g.transpose(1, 2), inp)
+        if q_b[i] is not None:
+            q_grads[2 * i + 1] = g.sum(1)
+        if i:
+            g = _act_bwd(torch.bmm(g, q_w[i]), inp, act_q)
+    # ---- actor: d loss_actor / d theta_pi
+    coef = g_actor / B
+    # d(-min_i Q_i(s, a~)) / d a~, through the minimising critic of each sample only
+    g_a = xq.new_empty(B, na)
+    for k in range(K):
+        idx = (k_pi == k).nonzero().squeeze(1)
+        if not idx.numel():
+            continue
+        rows = idx + B
+        gk = (-coef * q_w[-1][k]).expand(idx.numel(), -1)  # d(-Q) / d h_{L-1}
+        for i in range(nl - 2, -1, -1):
+            gk = _act_bwd(gk, q_outs[i][k].index_select(0, rows), act_q)
+            w = q_w[i][k] if i else q_w[0][k][:, act_col:act_col + na]
+            gk = gk @ w
+        g_a.index_copy_(0, idx, gk)
+    if half is not None:
+        g_a = g_a * half
+    sl = slice(B, 2 * B)
+    th_pi, pre_pi, eps_pi, scale_pi, u_pi, sp_pi = th[sl], pre[sl], eps[sl], scale[sl], u[sl], sp[sl]
+    g_lp = coef * alpha  # d loss_actor / d log pi, per sample
+    # log pi = sum(-eps^2/2 - log scale - c) - sum(2 (log 2 - pre - softplus(-2 pre)))
+    g_pre = g_a * (1 - th_pi * th_pi)  # SafeTanh backward
+    g_pre = g_pre + g_lp * (2.0 - _aten.softplus_backward(torch.full_like(pre_pi, 4.0), -2.0 * pre_pi, 1.0, 20.0))
+    g_scale = g_pre * eps_pi - g_lp / scale_pi
+    g_sp = torch.where(sp_pi >= plan.scale_lb, g_scale, 0.0)  # clamp_min backward
+    g_raw = _aten.softplus_backward(g_sp, u_pi, 1.0, 20.0)
+    a_grads = _mlp_bwd(torch.cat([g_pre, g_raw], -1), xa[sl], [o[sl] for o in a_outs], a_w, a_b, plan.actor.act)
+    # ---- temperature
+    g_log_alpha = -(logp_pi + target_entropy).mean() * g_alpha
+    return a_grads, q_grads, g_log_alpha
+
+
+class _FastSACFn(torch.autograd.Function):
+    """The three SAC losses as one autograd node (hand-written backward)."""
+
+    @staticmethod
+    def forward(ctx, loss: "FastSACLoss", data: tuple, log_alpha: Tensor, *params: Tensor):
+        plan = loss._plan
+        na, nq = 2 * len(plan.actor.weights), 2 * len(plan.critic.weights)
+        a_p, q_p = params[:na], params[na:na + nq]
+        t_p = loss._fast_target_params()
+        te, gamma = loss.target_entropy, loss.value_estimator.gamma
+        obs, nobs, q_cur, q_next, act, reward, not_term, eps, alpha = data
+        outs, saved = loss._fwd(plan, loss.loss_function, obs, nobs, q_cur, q_next, act, reward, not_term, eps,
+                                log_alpha.detach(), alpha, te, gamma, a_p[0::2], a_p[1::2], q_p[0::2], q_p[1::2],
+                                t_p[0::2], t_p[1::2])
+        ctx.mark_non_differentiable(outs[3], outs[4])
+        ctx.loss, ctx.saved, ctx.alpha, ctx.te = loss, saved, alpha, te
+        ctx.a_p, ctx.q_p = a_p, q_p
+        return outs
+
+    @staticmethod
+    def backward(ctx, g_actor, g_q, g_alpha, _g_entropy, _g_td):
+        loss = ctx.loss
+        plan = loss._plan
+        a_p, q_p = ctx.a_p, ctx.q_p
+        a_grads, q_grads, g_log_alpha = loss._bwd(plan, loss.loss_function, ctx.saved, g_actor, g_q, g_alpha,
+                                                  ctx.alpha, ctx.te, a_p[0::2], a_p[1::2], q_p[0::2], q_p[1::2],
+                                                  loss._act_col)
+        ctx.saved = ctx.loss = None
+        return (None, None, g_log_alpha, *a_grads, *q_grads)
+
+
+# ------------------------------------------------------------------------------------ loss module
+class FastSACLoss(SACLoss):
+    """TorchRL's :class:`~torchrl.objectives.SACLoss` with a fast ``forward`` (see the module docstring).
+
+    Same arguments as SACLoss, plus ``compile``: run the forward/backward kernels through
+    ``torch.compile`` (off by default: the first update then compiles for tens of seconds).
+    """
+
+    def __init__(self, actor_network, qvalue_network, value_network=None, *, compile: bool = False, **kwargs):
+        super().__init__(actor_network, qvalue_network, value_network, **kwargs)
+        if value_network is not None:
+            plan, why = None, "a value network (SAC v1)"
+        else:
+            plan, why = _make_plan(self, actor_network, qvalue_network)
+        self._plan, self._why_not = plan, why
+        self._param_cache = None
+        self._warned = False
+        self._act_col = 0
+        self.compile = bool(compile)
+        self._fwd, self._bwd = _forward_kernel, _backward_kernel
+        if self.compile:
+            self._fwd = torch.compile(_forward_kernel, dynamic=False)
+            self._bwd = torch.compile(_backward_kernel, dynamic=False)
+
+    # -- parameters
+    def _fast_params(self) -> tuple[Tensor, ...]:
+        if self._param_cache is None:
+            ap, qp = self.actor_network_params, self.qvalue_network_params
+            a = [ap.get(k) if k is not None else None for pair in zip(self._plan.actor.weights, self._plan.actor.biases)
+                 for k in pair]
+            q = [qp.get(k) if k is not None else None for pair in zip(self._plan.critic.weights, self._plan.critic.biases)
+                 for k in pair]
+            self._param_cache = tuple(a + q)
+            self._target_cache = None
+        return self._param_cache
+
+    def _fast_target_params(self) -> tuple:
+        if getattr(self, "_target_cache", None) is None:
+            tp = self.target_qvalue_network_params
+            c = self._plan.critic
+            self._target_cache = tuple(tp.get(k) if k is not None else None for pair in zip(c.weights, c.biases)
+                                       for k in pair)
+        return self._target_cache
+
+    def _apply(self, fn, *args, **kwargs):
+        self._param_cache = self._target_cache = None
+        return super()._apply(fn, *args, **kwargs)
+
+    def load_state_dict(self, *args, **kwargs):
+        out = super().load_state_dict(*args, **kwargs)
+        self._param_cache = self._target_cache = None
+        return out
+
+    # -- dispatch
+    def fast_path_reason(self, tensordict: TensorDictBase | None = None) -> str | None:
+        """None when ``forward`` takes the fast path (for this batch), else why it falls back to SACLoss."""
+        if self._plan is None:
+            return self._why_not
+        if self._version != 2:
+            return "a value network (SAC v1)"
+        est = self.value_estimator
+        if type(est) is not TD0Estimator or getattr(est, "average_rewards", False):
+            return f"value estimator {type(est).__name__}"
+        if self.reduction != "mean":
+            return f"reduction={self.reduction!r}"
+        if self.skip_done_states:
+            return "skip_done_states"
+        if tensordict is not None:
+            if tensordict.batch_dims != 1:
+                return f"batch shape {tuple(tensordict.batch_size)}"
+            if self.use_prioritized_weights in (True, "auto") and self.tensor_keys.priority_weight in tensordict.keys():
+                return "prioritized weights"
+            for k in self._loss_mask_keys():
+                if tensordict.get(k, None) is not None:
+                    return f"loss mask {k}"
+            if tensordict.get(est.tensor_keys.steps_to_next_obs, None) is not None:
+                return "steps_to_next_obs"
+        return None
+
+    @dispatch
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        why = self.fast_path_reason(tensordict)
+        if why is not None:
+            if not self._warned:
+                warnings.warn(f"FastSACLoss: falling back to SACLoss.forward ({why})", stacklevel=2)
+                self._warned = True
+            return super().forward(tensordict)
+        plan, keys = self._plan, self.tensor_keys
+        nxt = tensordict.get("next")
+        obs, nobs = tensordict.get(plan.obs_key), nxt.get(plan.obs_key)
+        act = tensordict.get(keys.action)
+        B = obs.shape[0]
+        pos = plan.q_action_pos
+        q_cur = [act if i == pos else (obs if k == plan.obs_key else tensordict.get(k)) for i, k in enumerate(plan.q_keys)]
+        q_next = [None if i == pos else (nobs if k == plan.obs_key else nxt.get(k)) for i, k in enumerate(plan.q_keys)]
+        self._act_col = sum(p.shape[-1] for p in q_cur[:pos])
+        reward = nxt.get(keys.reward).reshape(B)
+        done = nxt.get(keys.done)
+        terminated = nxt.get(keys.terminated, done).reshape(B)
+        not_term = (~terminated).int()
+        dtype, device = obs.dtype, obs.device
+        # SACLoss draws the noise of s' (target) first, then the noise of s (actor loss)
+        eps = torch.cat([torch.empty(B, plan.n_act, dtype=dtype, device=device).normal_(),
+                         torch.empty(B, plan.n_act, dtype=dtype, device=device).normal_()], 0)
+        alpha = self._alpha
+        data = (obs, nobs, q_cur, q_next, act, reward, not_term, eps, alpha)
+        loss_actor, loss_q, loss_alpha, entropy, td_error = _FastSACFn.apply(self, data, self.log_alpha,
+                                                                            *self._fast_params())
+        tensordict.set(keys.priority, td_error)
+        return TensorDict({"loss_actor": loss_actor, "loss_qvalue": loss_q, "loss_alpha": loss_alpha,
+                           "alpha": alpha, "entropy": entropy}, batch_size=[])

@@ -1,0 +1,197 @@
+"""SAC gradient updates per second on one core: wcrl (TorchRL SACLoss / FastSACLoss) vs. Stable-Baselines3.
+
+Same problem for all: observation dim 16, action dim 2 in [-1, 1], batch 256, a 2 x 256 ReLU
+tanh-Gaussian actor and twin 2 x 256 ReLU critics over (observation, action), Adam 3e-4,
+gamma 0.99, tau 0.005, automatic temperature (target entropy -2), a replay buffer pre-filled with
+random transitions. One update = sample a batch, compute the losses, backward, optimizer steps,
+target update. Timed:
+
+  (a) wcrl + TorchRL SACLoss: the training step of ``wcrl.train`` itself (``Trainer._update``:
+      TorchRL ReplayBuffer sample, loss, sum of loss_*, one backward, one Adam per parameter group
+      of ``wcrl.algos.param_groups``, TorchRL ``SoftUpdate``), loss built as ``wcrl.algos.build_sac``
+      builds it from conf/algo/sac.yaml;
+  (b) the same step with ``wcrl.losses.FastSACLoss`` (conf/algo/sac_fast.yaml);
+  (b') with ``--compile``: FastSACLoss(compile=True) too;
+  (c) Stable-Baselines3 ``SAC.train(gradient_steps=N, batch_size=256)``, MlpPolicy with
+      net_arch=[256, 256] (SB3 is a benchmark-only dependency: ``pip install stable-baselines3``).
+
+torch runs on one thread. The variants are interleaved (order rotated every repeat) so that load
+from other processes hits them alike; the figures are medians over the repeats.
+Target (issue): (b) >= 1.5 x (c) in updates/s.
+
+    python scripts/bench_sac.py [--repeats 7] [--updates 200] [--warmup 30] [--compile] [--no-sb3]
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+import warnings
+from types import SimpleNamespace
+
+import numpy as np
+import torch
+
+OBS, ACT, BATCH, HIDDEN = 16, 2, 256, (256, 256)
+LR, GAMMA, TAU = 3e-4, 0.99, 0.005
+TARGET = 1.5
+
+
+# ------------------------------------------------------------------------------------ wcrl
+def make_wcrl(loss_cls, buffer_size: int, seed: int, **loss_kwargs):
+    """Loss, optimizers, target updater and filled buffer exactly as wcrl.algos / wcrl.train set them up;
+    returns a zero-argument function doing one ``wcrl.train.Trainer._update``."""
+    from tensordict import TensorDict
+    from torchrl.data import Bounded, LazyTensorStorage, ReplayBuffer
+    from torchrl.objectives import SoftUpdate
+
+    from wcrl.algos import param_groups
+    from wcrl.models import sac_actor_critic
+    from wcrl.train import Trainer
+
+    torch.manual_seed(seed)
+    spec = Bounded(-1.0, 1.0, shape=(ACT,))
+    actor, qvalue = sac_actor_critic(OBS, spec, hidden=HIDDEN, activation="relu")
+    loss = loss_cls(actor_network=actor, qvalue_network=qvalue, action_spec=spec, num_qvalue_nets=2,
+                    loss_function="l2", alpha_init=1.0, target_entropy="auto", **loss_kwargs)
+    loss.make_value_estimator(gamma=GAMMA)
+    updater = SoftUpdate(loss, tau=TAU)
+    optimizers = {name: torch.optim.Adam(params, lr=LR) for name, params in param_groups(loss).items()}
+    g = torch.Generator().manual_seed(seed)
+    n = buffer_size
+    done = torch.rand(n, 1, generator=g) < 0.05
+    data = TensorDict({
+        "observation": torch.randn(n, OBS, generator=g),
+        "action": torch.rand(n, ACT, generator=g) * 2 - 1,
+        "next": {"observation": torch.randn(n, OBS, generator=g), "reward": torch.randn(n, 1, generator=g),
+                 "done": done, "terminated": done.clone()},
+    }, [n])
+    buffer = ReplayBuffer(storage=LazyTensorStorage(n), batch_size=BATCH)
+    buffer.extend(data.select(*loss.in_keys, strict=False))
+    trainer = SimpleNamespace(buffer=buffer, loss=loss, optimizers=optimizers, updates=0,
+                              cfg=SimpleNamespace(train=SimpleNamespace(grad_clip=None)),
+                              parts=SimpleNamespace(target_updater=updater))
+
+    def run(steps: int) -> None:
+        for _ in range(steps):
+            Trainer._update(trainer)
+
+    return run, loss
+
+
+# ------------------------------------------------------------------------------------ SB3
+def make_sb3(buffer_size: int, seed: int):
+    import gymnasium as gym
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.logger import configure
+
+    class _Env(gym.Env):
+        observation_space = gym.spaces.Box(-np.inf, np.inf, (OBS,), np.float32)
+        action_space = gym.spaces.Box(-1.0, 1.0, (ACT,), np.float32)
+
+        def reset(self, seed=None, options=None):
+            return np.zeros(OBS, np.float32), {}
+
+        def step(self, action):
+            return np.zeros(OBS, np.float32), 0.0, False, False, {}
+
+    model = SAC("MlpPolicy", _Env(), learning_rate=LR, buffer_size=buffer_size, learning_starts=0, batch_size=BATCH,
+                tau=TAU, gamma=GAMMA, ent_coef="auto", target_entropy="auto",
+                policy_kwargs=dict(net_arch=list(HIDDEN)), device="cpu", seed=seed)
+    model.set_logger(configure(None, []))
+    rb = model.replay_buffer
+    rng = np.random.default_rng(seed)
+    rb.observations[:] = rng.standard_normal(rb.observations.shape, dtype=np.float32)
+    rb.next_observations[:] = rng.standard_normal(rb.next_observations.shape, dtype=np.float32)
+    rb.actions[:] = rng.uniform(-1, 1, rb.actions.shape).astype(np.float32)
+    rb.rewards[:] = rng.standard_normal(rb.rewards.shape, dtype=np.float32)
+    rb.dones[:] = rng.random(rb.dones.shape) < 0.05
+    rb.full, rb.pos = True, 0
+
+    def run(steps: int) -> None:
+        model.train(gradient_steps=steps, batch_size=BATCH)
+
+    return run, model
+
+
+def _n_params(module) -> int:
+    return sum(p.numel() for p in module.parameters() if p.requires_grad)
+
+
+# ------------------------------------------------------------------------------------ main
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--repeats", type=int, default=7, help="timed rounds (each times every variant once)")
+    ap.add_argument("--updates", type=int, default=200, help="gradient updates per variant per round")
+    ap.add_argument("--warmup", type=int, default=30, help="untimed updates per variant first")
+    ap.add_argument("--buffer", type=int, default=100_000, help="replay buffer size (pre-filled)")
+    ap.add_argument("--compile", action="store_true", help="also time FastSACLoss(compile=True)")
+    ap.add_argument("--no-sb3", action="store_true", help="skip Stable-Baselines3 (no ratio vs. SB3)")
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+
+    torch.set_num_threads(args.threads)
+    warnings.filterwarnings("ignore", category=UserWarning)
+    from torchrl.objectives import SACLoss
+
+    from wcrl.losses import FastSACLoss
+
+    variants: dict[str, callable] = {}
+    variants["(a) wcrl + TorchRL SACLoss"], loss_a = make_wcrl(SACLoss, args.buffer, args.seed)
+    variants["(b) wcrl + FastSACLoss"], loss_b = make_wcrl(FastSACLoss, args.buffer, args.seed)
+    assert loss_b.fast_path_reason() is None, loss_b.fast_path_reason()
+    if args.compile:
+        t0 = time.perf_counter()
+        variants["(b') wcrl + FastSACLoss(compile)"], _ = make_wcrl(FastSACLoss, args.buffer, args.seed, compile=True)
+        variants["(b') wcrl + FastSACLoss(compile)"](1)
+        print(f"compile: first update {time.perf_counter() - t0:.1f} s")
+    sb3_key = "(c) Stable-Baselines3 SAC"
+    if not args.no_sb3:
+        try:
+            variants[sb3_key], model = make_sb3(args.buffer, args.seed)
+        except ImportError:
+            print("stable-baselines3 not installed (pip install stable-baselines3): skipping (c)")
+        else:
+            n_wcrl = _n_params(loss_a)
+            n_sb3 = _n_params(model.actor) + _n_params(model.critic) + 1
+            print(f"trainable parameters: wcrl {n_wcrl}, SB3 {n_sb3}")
+    torch.set_num_threads(args.threads)  # in case an import changed it
+    print(f"torch {torch.__version__}, {torch.get_num_threads()} thread(s); batch {BATCH}, {args.updates} updates x "
+          f"{args.repeats} interleaved rounds per variant")
+
+    for run in variants.values():
+        run(args.warmup)
+    names = list(variants)
+    per: dict[str, list[float]] = {k: [] for k in names}
+    cpu: dict[str, list[float]] = {k: [] for k in names}
+    for r in range(args.repeats):
+        order = names[r % len(names):] + names[:r % len(names)]
+        for name in order:
+            c0, t0 = time.thread_time(), time.perf_counter()
+            variants[name](args.updates)
+            per[name].append(args.updates / (time.perf_counter() - t0))
+            cpu[name].append(args.updates / (time.thread_time() - c0))
+        print(f"round {r + 1}/{args.repeats}: " + ", ".join(f"{k.split()[0]} {per[k][-1]:.0f}/s ({cpu[k][-1]:.0f})" for k in names))
+
+    med = {k: statistics.median(v) for k, v in per.items()}
+    medc = {k: statistics.median(v) for k, v in cpu.items()}
+    print()
+    print(f"{'variant':38s} {'updates/s':>10s} {'ms/update':>10s} {'min..max /s':>14s} {'per CPU-s':>10s}")
+    for k in names:
+        print(f"{k:38s} {med[k]:10.1f} {1e3 / med[k]:10.2f} {min(per[k]):6.0f}..{max(per[k]):<6.0f} {medc[k]:10.1f}")
+    out = {"updates_per_s": med}
+    if sb3_key in med:
+        # ratio of medians, and the median of the per-round ratios (both variants timed back to back)
+        for k in names[:-1]:
+            rr = statistics.median(a / c for a, c in zip(per[k], per[sb3_key]))
+            print(f"{k.split()[0]} / (c) = {med[k] / med[sb3_key]:.2f}  (median per-round ratio {rr:.2f})")
+        ratio = med[names[1]] / med[sb3_key]
+        out["ratio_fast_vs_sb3"] = ratio
+        print(f"{'PASS' if ratio >= TARGET else 'FAIL'}: FastSACLoss at {ratio:.2f} x SB3's updates/s (target >= {TARGET} x)")
+    print(f"(b) / (a) = {med[names[1]] / med[names[0]]:.2f}")
+    return out
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,91 @@
+"""Ship a trained policy: copy its checkpoint into policies/<name>/ with a provenance file.
+
+    python scripts/ship_policy.py --run outputs/train/sac_wst_seed0 --name sac_wst --episodes 20 \
+        --command "python -m wcrl.train seed=0 ..." [--which best.pt]
+
+Writes ``policies/<name>/policy.pt`` (the checkpoint, loadable with ``weights_only=True``) and
+``policies/<name>/provenance.json``: the training command, the commit the run started from, seed,
+env steps, gradient updates, wall-clock, machine, the training config, the learning-curve data
+and an evaluation (wcrl.evaluate) on the training and unseen environments. Also copies the
+learning curve. Registers the policy in ``policies/manifest.yaml`` under ``--variant``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import subprocess
+from pathlib import Path
+
+import torch
+from omegaconf import OmegaConf
+
+from wcrl.checkpoint import load_checkpoint
+from wcrl.evaluate import evaluate
+from wcrl.reproduce import eval_config
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--run", required=True)
+    ap.add_argument("--name", required=True)
+    ap.add_argument("--variant", default=None, help="manifest key (baseline, history2, no_imu, lidar, dqn)")
+    ap.add_argument("--which", default="best.pt")
+    ap.add_argument("--command", required=True, help="the exact training command")
+    ap.add_argument("--commit", required=True, help="the commit the training run started from")
+    ap.add_argument("--wall-clock-s", type=float, required=True)
+    ap.add_argument("--episodes", type=int, default=20)
+    ap.add_argument("--worlds", nargs="*", default=["wst_train", "wst_unseen"])
+    args = ap.parse_args(argv)
+    run = Path(args.run)
+    src = run / "checkpoints" / args.which
+    ckpt = load_checkpoint(src)
+    last = load_checkpoint(run / "checkpoints" / "last.pt")
+    dest = ROOT / "policies" / args.name
+    dest.mkdir(parents=True, exist_ok=True)
+    # ship the weights and what rebuilds the policy; not the optimizer state (smaller file)
+    shipped = {k: ckpt[k] for k in ("format", "step", "updates", "best", "loss", "algo", "config", "history")}
+    torch.save(shipped, dest / "policy.pt")
+    if (run / "learning_curve.png").exists():
+        shutil.copy(run / "learning_curve.png", dest / "learning_curve.png")
+    evals = {}
+    for world in args.worlds:
+        res = evaluate(eval_config(str(dest / "policy.pt"), world, args.episodes, False), dest / f"eval_{world}")
+        evals[world] = res
+    cfg = OmegaConf.create(ckpt["config"])
+    prov = {
+        "name": args.name,
+        "command": args.command,
+        "commit": args.commit,
+        "seed": int(cfg.seed),
+        "algo": ckpt["algo"],
+        "sensors": OmegaConf.to_container(cfg.sensors.observation, resolve=False),
+        "checkpoint": args.which,
+        "checkpoint_env_steps": int(ckpt["step"]),
+        "checkpoint_updates": int(ckpt["updates"]),
+        "run_env_steps": int(last["step"]),
+        "run_updates": int(last["updates"]),
+        "wall_clock_s": args.wall_clock_s,
+        "machine": {"platform": platform.platform(), "processor": platform.processor(), "cpus": os.cpu_count(),
+                    "torch": torch.__version__, "torch_threads": int(cfg.train.torch_threads)},
+        "best_eval_return": float(ckpt["best"]),
+        "eval_history": last["history"]["eval"],
+        "evaluation": {w: {"episodes": args.episodes, "summary": r["summary"], "latency": r["latency"]} for w, r in evals.items()},
+    }
+    (dest / "provenance.json").write_text(json.dumps(prov, indent=2))
+    (dest / "config.yaml").write_text(ckpt["config"])
+    if args.variant:
+        man = ROOT / "policies" / "manifest.yaml"
+        entries = OmegaConf.to_container(OmegaConf.load(man)) if man.exists() else {}
+        entries[args.variant] = str((dest / "policy.pt").relative_to(ROOT))
+        man.write_text(OmegaConf.to_yaml(OmegaConf.create(entries)))
+    print(json.dumps({k: prov[k] for k in ("name", "checkpoint_env_steps", "wall_clock_s")}))
+    return prov
+
+
+if __name__ == "__main__":
+    main()
