@@ -71,6 +71,7 @@ _ACTS = {nn.ReLU: "relu", nn.Tanh: "tanh"}
 _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
 _LOG2 = math.log(2.0)
 _aten = torch.ops.aten
+_OPT = {"dense_action_path": False, "l1_bmm": False}
 
 
 # ------------------------------------------------------------------------------------ network plan
@@ -181,11 +182,32 @@ def _act_bwd(g: Tensor, out: Tensor, act: str) -> Tensor:
     return _aten.threshold_backward(g, out, 0) if act == "relu" else _aten.tanh_backward(g, out)
 
 
+def _act_bwd_(g: Tensor, out: Tensor, act: str) -> Tensor:
+    """:func:`_act_bwd` in place on ``g`` (a temporary)."""
+    if act == "relu":
+        return _aten.threshold_backward.grad_input(g, out, 0, grad_input=g)
+    return _aten.tanh_backward.grad_input(g, out, grad_input=g)
+
+
+_NARROW = 16  # layers with at most this many outputs are computed as W @ h^T (MKL is slow on thin outputs)
+_SMALL_K = 64  # layers with at most this many inputs get the bias folded into the matmul (a ones column)
+
+
+def _linear(h: Tensor, w: Tensor, b: Tensor | None) -> Tensor:
+    """``h @ w.T + b`` for ``h`` [N, in], ``w`` [out, in]; in the layout that is fastest for the shape."""
+    n_out, n_in = w.shape
+    if n_out <= _NARROW:
+        return (torch.addmm(b.unsqueeze(1), w, h.t()) if b is not None else w @ h.t()).t()  # [N, out] view
+    if b is not None and n_in <= _SMALL_K:
+        return torch.cat([h, h.new_ones(h.shape[0], 1)], 1) @ torch.cat([w, b.unsqueeze(1)], 1).t()
+    return torch.addmm(b, h, w.t()) if b is not None else h @ w.t()
+
+
 def _mlp_fwd(x: Tensor, ws, bs, act: str) -> list[Tensor]:
     """Plain MLP; returns every layer's output (activated, except the last)."""
     outs, h = [], x
     for i, (w, b) in enumerate(zip(ws, bs)):
-        h = torch.addmm(b, h, w.t()) if b is not None else h @ w.t()
+        h = _linear(h, w, b)
         if i < len(ws) - 1:
             h = _act_(h, act)
         outs.append(h)
@@ -197,26 +219,31 @@ def _mlp_bwd(g: Tensor, x: Tensor, outs, ws, bs, act: str) -> list:
     n = len(ws)
     grads: list = [None] * (2 * n)
     for i in range(n - 1, -1, -1):
-        grads[2 * i] = g.t() @ (outs[i - 1] if i else x)
+        inp = outs[i - 1] if i else x
+        grads[2 * i] = (inp.t() @ g).t().contiguous() if inp.shape[1] <= _SMALL_K else g.t() @ inp
         if bs[i] is not None:
             grads[2 * i + 1] = g.sum(0)
         if i:
-            g = _act_bwd(g @ ws[i], outs[i - 1], act)
+            g = _act_bwd_(g @ ws[i], outs[i - 1], act)
     return grads
 
 
 def _ens_fwd(x: Tensor, ws, bs, act: str) -> list[Tensor]:
     """K stacked MLPs (weights ``[K, out, in]``) on one input ``x`` ``[N, in]``; outputs ``[K, N, .]``."""
     k, n = ws[0].shape[0], x.shape[0]
-    w0 = ws[0].reshape(-1, ws[0].shape[-1])  # all K first layers as one [K*H, in] matmul
-    h = torch.addmm(bs[0].reshape(-1), x, w0.t()) if bs[0] is not None else x @ w0.t()
+    w0, b0 = ws[0].reshape(-1, ws[0].shape[-1]), bs[0].reshape(-1) if bs[0] is not None else None
+    h = _linear(x, w0, b0)  # all K first layers as one [N, K*H] matmul
     h = h.view(n, k, -1).transpose(0, 1)  # [K, N, H], strided
     if len(ws) > 1:
         h = _act_(h, act)
     outs = [h]
     for i in range(1, len(ws)):
         w, b = ws[i], bs[i]
-        h = torch.baddbmm(b.unsqueeze(1), h, w.transpose(1, 2)) if b is not None else torch.bmm(h, w.transpose(1, 2))
+        if w.shape[1] <= _NARROW:  # thin output (the Q value): W @ h^T
+            h = torch.bmm(w, h.transpose(1, 2))
+            h = (h if b is None else h.add_(b.unsqueeze(-1))).transpose(1, 2)
+        else:
+            h = torch.baddbmm(b.unsqueeze(1), h, w.transpose(1, 2)) if b is not None else torch.bmm(h, w.transpose(1, 2))
         if i < len(ws) - 1:
             h = _act_(h, act)
         outs.append(h)
@@ -304,17 +331,30 @@ def _backward_kernel(plan: _Plan, lossfn: str, saved, g_actor, g_q, g_alpha, alp
     g = g.unsqueeze(-1)  # [K, B, 1]
     q_grads: list = [None] * (2 * nl)
     for i in range(nl - 1, -1, -1):
-        inp = q_outs[i - 1][:, :B] if i else xq[:B].expand(K, B, xq.shape[-1])
-        q_grads[2 * i] = torch.bmm(g.transpose(1, 2), inp)
+        if i:
+            inp = q_outs[i - 1][:, :B]
+            q_grads[2 * i] = torch.bmm(g.transpose(1, 2), inp)
+        else:  # few inputs: x^T g, transposed back
+            x = xq[:B]
+            q_grads[0] = torch.bmm(x.t().expand(K, x.shape[1], B), g).transpose(1, 2).contiguous()
         if q_b[i] is not None:
             q_grads[2 * i + 1] = g.sum(1)
         if i:
-            g = _act_bwd(torch.bmm(g, q_w[i]), inp, act_q)
+            g = g * q_w[i] if g.shape[-1] == 1 else torch.bmm(g, q_w[i])  # outer product for a 1-wide layer
+            g = _act_bwd_(g, inp, act_q)
     # ---- actor: d loss_actor / d theta_pi
     coef = g_actor / B
     # d(-min_i Q_i(s, a~)) / d a~, through the minimising critic of each sample only
     g_a = xq.new_empty(B, na)
-    for k in range(K):
+    if _OPT["dense_action_path"]:
+        sel = torch.nn.functional.one_hot(k_pi, K).t().to(xq.dtype).unsqueeze(-1) * (-coef)  # [K, B, 1]
+        gk = sel * q_w[-1]  # [K, B, H]
+        for i in range(nl - 2, -1, -1):
+            gk = _act_bwd(gk, q_outs[i][:, B:], act_q)
+            w = q_w[i] if i else q_w[0][:, :, act_col:act_col + na]
+            gk = torch.bmm(gk, w)
+        g_a = gk.sum(0)
+    for k in (range(K) if not _OPT["dense_action_path"] else ()):
         idx = (k_pi == k).nonzero().squeeze(1)
         if not idx.numel():
             continue
