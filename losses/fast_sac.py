@@ -32,6 +32,9 @@ hand-written backward, in place of TensorDict, vmap and distribution code differ
   ``torch.baddbmm``; Q(s, a) and Q(s, a~) go through the online critics in one call (2B rows),
   Qbar(s', a') through the target critics in another;
 - the actor runs once, on the concatenated batch [s'; s];
+- layers with a thin output (the Q heads, the actor's head) are computed as W @ h^T and the
+  first layers (few inputs) with the bias folded into the matmul (a ones column): MKL is several
+  times slower on thin outputs and on broadcasting a bias into a wide output;
 - the backward computes only what the three losses need: the critics' weight gradients from the
   Q(s, a) rows; for loss_actor, d min_i Q_i(s, a~) / d a~ through, for each sample, the one critic
   that attains the min (the others contribute exactly zero), which is half the matmul work of
@@ -47,9 +50,16 @@ an MLP (Linear layers, ReLU or Tanh between them) -> ``NormalParamExtractor`` wi
 softplus -> ``TanhNormal`` for the actor and an MLP over the concatenated in_keys for the critic.
 :meth:`FastSACLoss.fast_path_reason` says which applies.
 
-``compile=True`` runs the forward and backward kernels through ``torch.compile`` (inductor fuses
-the elementwise work). The first update then takes tens of seconds to compile, so it is off by
-default; ``scripts/bench_sac.py --compile`` measures whether it pays on a given CPU.
+``compile=True`` runs the forward kernel through ``torch.compile`` (inductor fuses its elementwise
+work; the backward stays eager: its per-critic row groups have data-dependent sizes). On the 2-core
+Xeon (AVX-512) this was developed on it did not pay: the time is in the fp32 matmuls, which inductor
+also hands to MKL, and the first update compiles for several seconds. So it is off by default;
+``scripts/bench_sac.py --compile`` measures it on another CPU.
+
+Speed (``scripts/bench_sac.py``, one thread, batch 256, 2 x 256 networks): the wcrl training step
+runs about 1.7-1.8 x as many updates/s with this loss as with SACLoss. The floor is the matmul work:
+15 [256 x 256 x 256]-sized products per update (TorchRL's SACLoss does 16, Stable-Baselines3's
+SAC 18), the rest is memory traffic of the elementwise steps, the optimizer and the target update.
 """
 from __future__ import annotations
 
@@ -61,6 +71,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import NormalParamExtractor, TensorDictModule, biased_softplus, dispatch
 from torch import Tensor, nn
+from torch.autograd.function import once_differentiable
 from torchrl.modules import TanhNormal
 from torchrl.objectives import SACLoss
 from torchrl.objectives.value import TD0Estimator
@@ -71,7 +82,6 @@ _ACTS = {nn.ReLU: "relu", nn.Tanh: "tanh"}
 _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
 _LOG2 = math.log(2.0)
 _aten = torch.ops.aten
-_OPT = {"dense_action_path": False, "l1_bmm": False}
 
 
 # ------------------------------------------------------------------------------------ network plan
@@ -165,10 +175,10 @@ def _make_plan(loss: SACLoss, actor: nn.Module, qvalue: nn.Module) -> tuple[_Pla
     low_t = torch.as_tensor(low, dtype=torch.float64).expand(n_out // 2)
     high_t = torch.as_tensor(high, dtype=torch.float64).expand(n_out // 2)
     trivial = bool((low_t == -1).all() and (high_t == 1).all())
-    plan = _Plan(obs_key=tdm.in_keys[0], q_keys=q_keys, q_action_pos=q_keys.index(loss.tensor_keys.action), actor=a_mlp, critic=q_mlp, sp_bias=sp_bias,
-                 sp_min=sp_min, scale_lb=float(ext.scale_lb), safe_tanh=safe,
-                 low=None if trivial else tuple(low_t.tolist()), high=None if trivial else tuple(high_t.tolist()),
-                 n_act=n_out // 2)
+    plan = _Plan(obs_key=tdm.in_keys[0], q_keys=q_keys, q_action_pos=q_keys.index(loss.tensor_keys.action),
+                 actor=a_mlp, critic=q_mlp, sp_bias=sp_bias, sp_min=sp_min, scale_lb=float(ext.scale_lb),
+                 safe_tanh=safe, low=None if trivial else tuple(low_t.tolist()),
+                 high=None if trivial else tuple(high_t.tolist()), n_act=n_out // 2)
     return plan, ""
 
 
@@ -243,7 +253,8 @@ def _ens_fwd(x: Tensor, ws, bs, act: str) -> list[Tensor]:
             h = torch.bmm(w, h.transpose(1, 2))
             h = (h if b is None else h.add_(b.unsqueeze(-1))).transpose(1, 2)
         else:
-            h = torch.baddbmm(b.unsqueeze(1), h, w.transpose(1, 2)) if b is not None else torch.bmm(h, w.transpose(1, 2))
+            wt = w.transpose(1, 2)
+            h = torch.baddbmm(b.unsqueeze(1), h, wt) if b is not None else torch.bmm(h, wt)
         if i < len(ws) - 1:
             h = _act_(h, act)
         outs.append(h)
@@ -316,100 +327,105 @@ def _forward_kernel(plan: _Plan, lossfn: str, obs, nobs, q_cur, q_next, act, rew
     return (loss_actor, loss_q, loss_alpha, entropy, td_error), saved
 
 
-def _backward_kernel(plan: _Plan, lossfn: str, saved, g_actor, g_q, g_alpha, alpha, target_entropy, a_w, a_b, q_w,
-                     q_b, act_col: int):
-    xa, xq, eps, u, sp, scale, pre, th, diff, k_pi, logp_pi, half, a_outs, q_outs = saved
-    B, na, act_q = diff.shape[1], plan.n_act, plan.critic.act
-    K, nl = q_w[0].shape[0], len(q_w)
-    # ---- critics: d loss_qvalue / d theta_Q, from the Q(s, a) rows only
+def _critic_grads(plan: _Plan, lossfn: str, g_q: Tensor, diff: Tensor, xq: Tensor, q_outs, q_w, q_b) -> list:
+    """d loss_qvalue / d theta_Q (all K critics), from the Q(s, a) rows (the first B) only."""
+    K, B, nl, act = q_w[0].shape[0], diff.shape[1], len(q_w), plan.critic.act
     if lossfn == "l2":
         g = diff * (g_q * (2.0 / B))
     elif lossfn == "l1":
         g = diff.sign() * (g_q / B)
-    else:
+    else:  # smooth_l1, beta = 1
         g = diff.clamp(-1.0, 1.0) * (g_q / B)
-    g = g.unsqueeze(-1)  # [K, B, 1]
-    q_grads: list = [None] * (2 * nl)
+    g = g.unsqueeze(-1)  # d loss / d Q, [K, B, 1]
+    grads: list = [None] * (2 * nl)
     for i in range(nl - 1, -1, -1):
         if i:
             inp = q_outs[i - 1][:, :B]
-            q_grads[2 * i] = torch.bmm(g.transpose(1, 2), inp)
-        else:  # few inputs: x^T g, transposed back
+            grads[2 * i] = torch.bmm(g.transpose(1, 2), inp)
+        else:  # few inputs: (x^T g)^T
             x = xq[:B]
-            q_grads[0] = torch.bmm(x.t().expand(K, x.shape[1], B), g).transpose(1, 2).contiguous()
+            grads[0] = torch.bmm(x.t().expand(K, x.shape[1], B), g).transpose(1, 2).contiguous()
         if q_b[i] is not None:
-            q_grads[2 * i + 1] = g.sum(1)
+            grads[2 * i + 1] = g.sum(1)
         if i:
-            g = g * q_w[i] if g.shape[-1] == 1 else torch.bmm(g, q_w[i])  # outer product for a 1-wide layer
-            g = _act_bwd_(g, inp, act_q)
-    # ---- actor: d loss_actor / d theta_pi
+            g = g * q_w[i] if g.shape[-1] == 1 else torch.bmm(g, q_w[i])  # an outer product for a 1-wide layer
+            g = _act_bwd_(g, inp, act)
+    return grads
+
+
+def _actor_grads(plan: _Plan, g_actor: Tensor, alpha: Tensor, k_pi: Tensor, xa, xq, eps, u, sp, scale, pre, th, half,
+                 a_outs, q_outs, a_w, a_b, q_w, act_col: int) -> list:
+    """d loss_actor / d theta_pi: through a~ into the (detached) critics, and through log pi."""
+    K, nl, B, na, act_q = q_w[0].shape[0], len(q_w), k_pi.shape[0], plan.n_act, plan.critic.act
     coef = g_actor / B
-    # d(-min_i Q_i(s, a~)) / d a~, through the minimising critic of each sample only
+    # d(-min_k Q_k(s, a~)) / d a~: through the minimising critic of each sample only (the others contribute 0)
     g_a = xq.new_empty(B, na)
-    if _OPT["dense_action_path"]:
-        sel = torch.nn.functional.one_hot(k_pi, K).t().to(xq.dtype).unsqueeze(-1) * (-coef)  # [K, B, 1]
-        gk = sel * q_w[-1]  # [K, B, H]
-        for i in range(nl - 2, -1, -1):
-            gk = _act_bwd(gk, q_outs[i][:, B:], act_q)
-            w = q_w[i] if i else q_w[0][:, :, act_col:act_col + na]
-            gk = torch.bmm(gk, w)
-        g_a = gk.sum(0)
-    for k in (range(K) if not _OPT["dense_action_path"] else ()):
+    for k in range(K):
         idx = (k_pi == k).nonzero().squeeze(1)
         if not idx.numel():
             continue
-        rows = idx + B
-        gk = (-coef * q_w[-1][k]).expand(idx.numel(), -1)  # d(-Q) / d h_{L-1}
+        rows = idx + B  # the (s, a~) rows of the online critics
+        g = (-coef * q_w[-1][k]).expand(idx.numel(), -1)  # d(-Q_k) / d h_{L-1}
         for i in range(nl - 2, -1, -1):
-            gk = _act_bwd(gk, q_outs[i][k].index_select(0, rows), act_q)
-            w = q_w[i][k] if i else q_w[0][k][:, act_col:act_col + na]
-            gk = gk @ w
-        g_a.index_copy_(0, idx, gk)
+            g = _act_bwd(g, q_outs[i][k].index_select(0, rows), act_q)
+            g = g @ (q_w[i][k] if i else q_w[0][k][:, act_col:act_col + na])
+        g_a.index_copy_(0, idx, g)
     if half is not None:
         g_a = g_a * half
-    sl = slice(B, 2 * B)
-    th_pi, pre_pi, eps_pi, scale_pi, u_pi, sp_pi = th[sl], pre[sl], eps[sl], scale[sl], u[sl], sp[sl]
+    sl = slice(B, 2 * B)  # the s rows of the actor batch [s'; s]
+    th, pre, eps, scale, u, sp = th[sl], pre[sl], eps[sl], scale[sl], u[sl], sp[sl]
     g_lp = coef * alpha  # d loss_actor / d log pi, per sample
-    # log pi = sum(-eps^2/2 - log scale - c) - sum(2 (log 2 - pre - softplus(-2 pre)))
-    g_pre = g_a * (1 - th_pi * th_pi)  # SafeTanh backward
-    g_pre = g_pre + g_lp * (2.0 - _aten.softplus_backward(torch.full_like(pre_pi, 4.0), -2.0 * pre_pi, 1.0, 20.0))
-    g_scale = g_pre * eps_pi - g_lp / scale_pi
-    g_sp = torch.where(sp_pi >= plan.scale_lb, g_scale, 0.0)  # clamp_min backward
-    g_raw = _aten.softplus_backward(g_sp, u_pi, 1.0, 20.0)
-    a_grads = _mlp_bwd(torch.cat([g_pre, g_raw], -1), xa[sl], [o[sl] for o in a_outs], a_w, a_b, plan.actor.act)
-    # ---- temperature
-    g_log_alpha = -(logp_pi + target_entropy).mean() * g_alpha
-    return a_grads, q_grads, g_log_alpha
+    # log pi = sum(-eps^2 / 2 - log scale - log sqrt(2 pi)) - sum(2 (log 2 - pre - softplus(-2 pre)))
+    g_pre = g_a * (1 - th * th)  # SafeTanh backward
+    g_pre += g_lp * (2.0 - _aten.softplus_backward(torch.full_like(pre, 4.0), -2.0 * pre, 1.0, 20.0))
+    g_scale = (g_pre * eps).sub_(g_lp / scale)  # pre = loc + eps * scale
+    g_scale.masked_fill_(sp < plan.scale_lb, 0.0)  # clamp_min backward
+    g_raw = _aten.softplus_backward(g_scale, u, 1.0, 20.0)
+    return _mlp_bwd(torch.cat([g_pre, g_raw], -1), xa[sl], [o[sl] for o in a_outs], a_w, a_b, plan.actor.act)
 
 
 class _FastSACFn(torch.autograd.Function):
-    """The three SAC losses as one autograd node (hand-written backward)."""
+    """The three SAC losses as one autograd node with a hand-written backward."""
 
     @staticmethod
     def forward(ctx, loss: "FastSACLoss", data: tuple, log_alpha: Tensor, *params: Tensor):
         plan = loss._plan
         na, nq = 2 * len(plan.actor.weights), 2 * len(plan.critic.weights)
-        a_p, q_p = params[:na], params[na:na + nq]
+        a_p, q_p = params[:na], params[na:]
         t_p = loss._fast_target_params()
+        obs, nobs, q_cur, q_next, act, reward, not_term, eps, alpha, act_col = data
         te, gamma = loss.target_entropy, loss.value_estimator.gamma
-        obs, nobs, q_cur, q_next, act, reward, not_term, eps, alpha = data
         outs, saved = loss._fwd(plan, loss.loss_function, obs, nobs, q_cur, q_next, act, reward, not_term, eps,
                                 log_alpha.detach(), alpha, te, gamma, a_p[0::2], a_p[1::2], q_p[0::2], q_p[1::2],
                                 t_p[0::2], t_p[1::2])
+        xa, xq, eps, u, sp, scale, pre, th, diff, k_pi, logp_pi, half, a_outs, q_outs = saved
+        ctx.save_for_backward(xa, xq, eps, u, sp, scale, pre, th, diff, k_pi, logp_pi, half, *a_outs, *q_outs,
+                              *a_p, *q_p)
+        ctx.set_materialize_grads(False)
         ctx.mark_non_differentiable(outs[3], outs[4])
-        ctx.loss, ctx.saved, ctx.alpha, ctx.te = loss, saved, alpha, te
-        ctx.a_p, ctx.q_p = a_p, q_p
+        ctx.plan, ctx.lossfn, ctx.alpha, ctx.te, ctx.act_col = plan, loss.loss_function, alpha, te, act_col
         return outs
 
     @staticmethod
+    @once_differentiable
     def backward(ctx, g_actor, g_q, g_alpha, _g_entropy, _g_td):
-        loss = ctx.loss
-        plan = loss._plan
-        a_p, q_p = ctx.a_p, ctx.q_p
-        a_grads, q_grads, g_log_alpha = loss._bwd(plan, loss.loss_function, ctx.saved, g_actor, g_q, g_alpha,
-                                                  ctx.alpha, ctx.te, a_p[0::2], a_p[1::2], q_p[0::2], q_p[1::2],
-                                                  loss._act_col)
-        ctx.saved = ctx.loss = None
+        plan = ctx.plan
+        la, lq = len(plan.actor.weights), len(plan.critic.weights)
+        saved = ctx.saved_tensors
+        xa, xq, eps, u, sp, scale, pre, th, diff, k_pi, logp_pi, half = saved[:12]
+        a_outs, q_outs = saved[12:12 + la], saved[12 + la:12 + la + lq]
+        a_p, q_p = saved[12 + la + lq:12 + la + lq + 2 * la], saved[12 + la + lq + 2 * la:]
+        need = ctx.needs_input_grad
+        a_grads = [None] * (2 * la)
+        if g_actor is not None and any(need[3:3 + 2 * la]):
+            a_grads = _actor_grads(plan, g_actor, ctx.alpha, k_pi, xa, xq, eps, u, sp, scale, pre, th, half, a_outs,
+                                   q_outs, a_p[0::2], a_p[1::2], q_p[0::2], ctx.act_col)
+        q_grads = [None] * (2 * lq)
+        if g_q is not None and any(need[3 + 2 * la:]):
+            q_grads = _critic_grads(plan, ctx.lossfn, g_q, diff, xq, q_outs, q_p[0::2], q_p[1::2])
+        g_log_alpha = None
+        if g_alpha is not None and need[2]:
+            g_log_alpha = -(logp_pi + ctx.te).mean() * g_alpha
         return (None, None, g_log_alpha, *a_grads, *q_grads)
 
 
@@ -417,8 +433,8 @@ class _FastSACFn(torch.autograd.Function):
 class FastSACLoss(SACLoss):
     """TorchRL's :class:`~torchrl.objectives.SACLoss` with a fast ``forward`` (see the module docstring).
 
-    Same arguments as SACLoss, plus ``compile``: run the forward/backward kernels through
-    ``torch.compile`` (off by default: the first update then compiles for tens of seconds).
+    Same arguments as SACLoss, plus ``compile``: run the forward kernel through ``torch.compile``
+    (off by default: it did not pay on the CPU this was measured on, and the first update compiles).
     """
 
     def __init__(self, actor_network, qvalue_network, value_network=None, *, compile: bool = False, **kwargs):
@@ -428,29 +444,24 @@ class FastSACLoss(SACLoss):
         else:
             plan, why = _make_plan(self, actor_network, qvalue_network)
         self._plan, self._why_not = plan, why
-        self._param_cache = None
+        self._param_cache = self._target_cache = None
         self._warned = False
-        self._act_col = 0
-        self.compile = bool(compile)
-        self._fwd, self._bwd = _forward_kernel, _backward_kernel
-        if self.compile:
-            self._fwd = torch.compile(_forward_kernel, dynamic=False)
-            self._bwd = torch.compile(_backward_kernel, dynamic=False)
+        self.compiled = bool(compile)  # (not ``self.compile``: that is nn.Module.compile)
+        # the backward has data-dependent shapes (the rows of each critic), so only the forward is compiled
+        self._fwd = torch.compile(_forward_kernel, dynamic=False) if self.compiled else _forward_kernel
 
     # -- parameters
     def _fast_params(self) -> tuple[Tensor, ...]:
         if self._param_cache is None:
-            ap, qp = self.actor_network_params, self.qvalue_network_params
-            a = [ap.get(k) if k is not None else None for pair in zip(self._plan.actor.weights, self._plan.actor.biases)
-                 for k in pair]
-            q = [qp.get(k) if k is not None else None for pair in zip(self._plan.critic.weights, self._plan.critic.biases)
-                 for k in pair]
-            self._param_cache = tuple(a + q)
-            self._target_cache = None
+            out = []
+            for params, mlp in ((self.actor_network_params, self._plan.actor),
+                                (self.qvalue_network_params, self._plan.critic)):
+                out += [params.get(k) if k is not None else None for pair in zip(mlp.weights, mlp.biases) for k in pair]
+            self._param_cache = tuple(out)
         return self._param_cache
 
     def _fast_target_params(self) -> tuple:
-        if getattr(self, "_target_cache", None) is None:
+        if self._target_cache is None:
             tp = self.target_qvalue_network_params
             c = self._plan.critic
             self._target_cache = tuple(tp.get(k) if k is not None else None for pair in zip(c.weights, c.biases)
@@ -490,6 +501,11 @@ class FastSACLoss(SACLoss):
                     return f"loss mask {k}"
             if tensordict.get(est.tensor_keys.steps_to_next_obs, None) is not None:
                 return "steps_to_next_obs"
+            n = tensordict.batch_size[0]
+            for key in (("next", self.tensor_keys.reward), ("next", self.tensor_keys.done)):
+                v = tensordict.get(key, None)
+                if v is None or v.numel() != n:
+                    return f"{key} missing or not one value per sample"
         return None
 
     @dispatch
@@ -506,9 +522,9 @@ class FastSACLoss(SACLoss):
         act = tensordict.get(keys.action)
         B = obs.shape[0]
         pos = plan.q_action_pos
-        q_cur = [act if i == pos else (obs if k == plan.obs_key else tensordict.get(k)) for i, k in enumerate(plan.q_keys)]
-        q_next = [None if i == pos else (nobs if k == plan.obs_key else nxt.get(k)) for i, k in enumerate(plan.q_keys)]
-        self._act_col = sum(p.shape[-1] for p in q_cur[:pos])
+        q_cur = [act if i == pos else obs if k == plan.obs_key else tensordict.get(k) for i, k in enumerate(plan.q_keys)]
+        q_next = [None if i == pos else nobs if k == plan.obs_key else nxt.get(k) for i, k in enumerate(plan.q_keys)]
+        act_col = sum(p.shape[-1] for p in q_cur[:pos])
         reward = nxt.get(keys.reward).reshape(B)
         done = nxt.get(keys.done)
         terminated = nxt.get(keys.terminated, done).reshape(B)
@@ -518,7 +534,7 @@ class FastSACLoss(SACLoss):
         eps = torch.cat([torch.empty(B, plan.n_act, dtype=dtype, device=device).normal_(),
                          torch.empty(B, plan.n_act, dtype=dtype, device=device).normal_()], 0)
         alpha = self._alpha
-        data = (obs, nobs, q_cur, q_next, act, reward, not_term, eps, alpha)
+        data = (obs, nobs, q_cur, q_next, act, reward, not_term, eps, alpha, act_col)
         loss_actor, loss_q, loss_alpha, entropy, td_error = _FastSACFn.apply(self, data, self.log_alpha,
                                                                             *self._fast_params())
         tensordict.set(keys.priority, td_error)

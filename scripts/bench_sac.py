@@ -10,16 +10,21 @@ target update. Timed:
       TorchRL ReplayBuffer sample, loss, sum of loss_*, one backward, one Adam per parameter group
       of ``wcrl.algos.param_groups``, TorchRL ``SoftUpdate``), loss built as ``wcrl.algos.build_sac``
       builds it from conf/algo/sac.yaml;
-  (b) the same step with ``wcrl.losses.FastSACLoss`` (conf/algo/sac_fast.yaml);
+  (b) the same step with ``wcrl.losses.FastSACLoss`` (conf/algo/sac.yaml, the default; conf/algo/sac_torchrl.yaml keeps TorchRL's SACLoss);
   (b') with ``--compile``: FastSACLoss(compile=True) too;
+  (b+) with ``--fused-adam``: (b) with ``torch.optim.Adam(..., fused=True)`` (not what wcrl.train does
+      today: shows what that change to the training step would give);
   (c) Stable-Baselines3 ``SAC.train(gradient_steps=N, batch_size=256)``, MlpPolicy with
       net_arch=[256, 256] (SB3 is a benchmark-only dependency: ``pip install stable-baselines3``).
 
-torch runs on one thread. The variants are interleaved (order rotated every repeat) so that load
-from other processes hits them alike; the figures are medians over the repeats.
+torch runs on one thread. The variants are interleaved (order rotated every round) so that load
+from other processes hits them alike; the figures are medians over the rounds. "updates/s" is wall
+clock (what the target is about); "per CPU-s" divides by this thread's CPU time instead, which
+other processes on a busy machine disturb less (they still share caches and memory bandwidth).
 Target (issue): (b) >= 1.5 x (c) in updates/s.
 
-    python scripts/bench_sac.py [--repeats 7] [--updates 200] [--warmup 30] [--compile] [--no-sb3]
+    python scripts/bench_sac.py [--repeats 7] [--updates 200] [--warmup 30] [--compile] [--fused-adam]
+                                [--no-sb3] [--buffer 100000] [--threads 1]
 """
 from __future__ import annotations
 
@@ -38,7 +43,7 @@ TARGET = 1.5
 
 
 # ------------------------------------------------------------------------------------ wcrl
-def make_wcrl(loss_cls, buffer_size: int, seed: int, **loss_kwargs):
+def make_wcrl(loss_cls, buffer_size: int, seed: int, adam_kwargs: dict | None = None, **loss_kwargs):
     """Loss, optimizers, target updater and filled buffer exactly as wcrl.algos / wcrl.train set them up;
     returns a zero-argument function doing one ``wcrl.train.Trainer._update``."""
     from tensordict import TensorDict
@@ -56,7 +61,8 @@ def make_wcrl(loss_cls, buffer_size: int, seed: int, **loss_kwargs):
                     loss_function="l2", alpha_init=1.0, target_entropy="auto", **loss_kwargs)
     loss.make_value_estimator(gamma=GAMMA)
     updater = SoftUpdate(loss, tau=TAU)
-    optimizers = {name: torch.optim.Adam(params, lr=LR) for name, params in param_groups(loss).items()}
+    optimizers = {name: torch.optim.Adam(params, lr=LR, **(adam_kwargs or {}))
+                  for name, params in param_groups(loss).items()}
     g = torch.Generator().manual_seed(seed)
     n = buffer_size
     done = torch.rand(n, 1, generator=g) < 0.05
@@ -126,6 +132,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--warmup", type=int, default=30, help="untimed updates per variant first")
     ap.add_argument("--buffer", type=int, default=100_000, help="replay buffer size (pre-filled)")
     ap.add_argument("--compile", action="store_true", help="also time FastSACLoss(compile=True)")
+    ap.add_argument("--fused-adam", action="store_true", help="also time (b) with Adam(fused=True)")
     ap.add_argument("--no-sb3", action="store_true", help="skip Stable-Baselines3 (no ratio vs. SB3)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--seed", type=int, default=0)
@@ -137,7 +144,7 @@ def main(argv=None) -> dict:
 
     from wcrl.losses import FastSACLoss
 
-    variants: dict[str, callable] = {}
+    variants: dict = {}  # name -> run(n_updates)
     variants["(a) wcrl + TorchRL SACLoss"], loss_a = make_wcrl(SACLoss, args.buffer, args.seed)
     variants["(b) wcrl + FastSACLoss"], loss_b = make_wcrl(FastSACLoss, args.buffer, args.seed)
     assert loss_b.fast_path_reason() is None, loss_b.fast_path_reason()
@@ -146,6 +153,9 @@ def main(argv=None) -> dict:
         variants["(b') wcrl + FastSACLoss(compile)"], _ = make_wcrl(FastSACLoss, args.buffer, args.seed, compile=True)
         variants["(b') wcrl + FastSACLoss(compile)"](1)
         print(f"compile: first update {time.perf_counter() - t0:.1f} s")
+    if args.fused_adam:
+        variants["(b+) (b) with Adam(fused=True)"], _ = make_wcrl(FastSACLoss, args.buffer, args.seed,
+                                                               adam_kwargs={"fused": True})
     sb3_key = "(c) Stable-Baselines3 SAC"
     if not args.no_sb3:
         try:
@@ -172,7 +182,8 @@ def main(argv=None) -> dict:
             variants[name](args.updates)
             per[name].append(args.updates / (time.perf_counter() - t0))
             cpu[name].append(args.updates / (time.thread_time() - c0))
-        print(f"round {r + 1}/{args.repeats}: " + ", ".join(f"{k.split()[0]} {per[k][-1]:.0f}/s ({cpu[k][-1]:.0f})" for k in names))
+        print(f"round {r + 1}/{args.repeats}: "
+              + ", ".join(f"{k.split()[0]} {per[k][-1]:.0f}/s ({cpu[k][-1]:.0f})" for k in names))
 
     med = {k: statistics.median(v) for k, v in per.items()}
     medc = {k: statistics.median(v) for k, v in cpu.items()}
@@ -188,7 +199,8 @@ def main(argv=None) -> dict:
             print(f"{k.split()[0]} / (c) = {med[k] / med[sb3_key]:.2f}  (median per-round ratio {rr:.2f})")
         ratio = med[names[1]] / med[sb3_key]
         out["ratio_fast_vs_sb3"] = ratio
-        print(f"{'PASS' if ratio >= TARGET else 'FAIL'}: FastSACLoss at {ratio:.2f} x SB3's updates/s (target >= {TARGET} x)")
+        verdict = "PASS" if ratio >= TARGET else "FAIL"
+        print(f"{verdict}: wcrl + FastSACLoss at {ratio:.2f} x SB3's updates/s (target >= {TARGET} x)")
     print(f"(b) / (a) = {med[names[1]] / med[names[0]]:.2f}")
     return out
 

@@ -66,7 +66,7 @@ def _equal(a, b, path="") -> None:
 # ---------------------------------------------------------------------------------------------
 # end to end: train, checkpoints, resume, evaluate
 # ---------------------------------------------------------------------------------------------
-RUNS = [("sac", "sonar"), ("dqn", "sonar"), ("sac", "no_imu"), ("sac", "history2"), ("sac", "lidar")]
+RUNS = [("sac", "sonar"), ("sac_torchrl", "sonar"), ("dqn", "sonar"), ("sac", "no_imu"), ("sac", "history2"), ("sac", "lidar")]
 
 
 @pytest.mark.parametrize("algo,sensors", RUNS, ids=[f"{a}-{s}" for a, s in RUNS])

@@ -114,7 +114,7 @@ class Trainer:
         self.loss = self.parts.loss
         lr = cfg.algo.lr
         self.optimizers = {
-            name: torch.optim.Adam(params, lr=float(lr[name] if isinstance(lr, DictConfig) else lr))
+            name: torch.optim.Adam(params, lr=float(lr[name] if isinstance(lr, DictConfig) else lr), fused=bool(t.get("fused_optimizer", False)))
             for name, params in param_groups(self.loss).items()
         }
         self.buffer = ReplayBuffer(storage=LazyTensorStorage(int(t.buffer_size)), batch_size=int(t.batch_size))

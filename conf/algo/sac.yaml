@@ -5,7 +5,7 @@ model:
   hidden: [256, 256]
   activation: relu
 loss:
-  _target_: torchrl.objectives.SACLoss
+  _target_: wcrl.losses.fast_sac.FastSACLoss   # = torchrl.objectives.SACLoss math, ~1.75x faster (tests/test_fast_sac.py); torchrl.objectives.SACLoss works too
   _partial_: true
   num_qvalue_nets: 2
   loss_function: l2

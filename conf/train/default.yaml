@@ -14,4 +14,5 @@ checkpoint_every: 25000
 save_buffer: false       # also checkpoint the replay buffer (large: ~200 B per transition)
 resume: auto             # auto: continue from checkpoints/last.pt of the run dir; or a path; or null
 torch_threads: 1
+fused_optimizer: true   # one fused Adam kernel per parameter group (scripts/bench_sac.py: ~+8 % updates/s)
 progress_bar: true
