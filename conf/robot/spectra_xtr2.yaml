@@ -10,7 +10,7 @@ wheel_radius: 0.17
 wheel_width: 0.08
 wheel_mass: 5.0
 axle_track: 0.56
-caster_model: ball        # ball (frictionless sphere, fast) | swivel (fork + wheel, ~2x physics cost)
+caster_model: ball        # ball (frictionless sphere, fast) | swivel (fork + wheel, ~20 % more physics time)
 caster_radius: 0.10
 caster_x: 0.62
 caster_y: 0.22

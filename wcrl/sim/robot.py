@@ -138,7 +138,8 @@ def wheelchair_urdf(params: RobotParams) -> str:
 
     ``caster_model="swivel"`` builds each caster as the real mechanism (a swivel joint about z with
     trail, then a free wheel joint); ``"ball"`` (the default) as a frictionless sphere, which rolls
-    freely in every direction at half the simulation cost (scripts/bench_env.py).
+    freely in every direction; the swivel chain costs ~20 % more physics time per step on the WST
+    track (scripts/bench_env.py robot.caster_model=swivel).
     """
     p = params
     cx, _, cz = p.chassis_center
@@ -161,7 +162,7 @@ def wheelchair_urdf(params: RobotParams) -> str:
         )
         if p.caster_model == "ball":
             # A frictionless sphere fixed under the footrest: free to roll in every direction, like
-            # a caster that has already swivelled. Half the physics cost of the swivel chain.
+            # a caster that has already swivelled (cheaper than the swivel chain).
             sphere = f'<geometry><sphere radius="{p.caster_radius}"/></geometry>'
             parts.append(
                 f'<link name="{side}_caster_wheel">{_inertial(p.caster_mass, (1e-3, 1e-3, 1e-3))}'
