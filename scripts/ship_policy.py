@@ -15,7 +15,6 @@ import argparse
 import json
 import os
 import platform
-import shutil
 import subprocess
 from pathlib import Path
 
@@ -25,6 +24,7 @@ from omegaconf import OmegaConf
 from wcrl.checkpoint import load_checkpoint
 from wcrl.evaluate import evaluate
 from wcrl.reproduce import eval_config
+from wcrl.train import plot_history
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -50,8 +50,10 @@ def main(argv=None) -> dict:
     # ship the weights and what rebuilds the policy; not the optimizer state (smaller file)
     shipped = {k: ckpt[k] for k in ("format", "step", "updates", "best", "loss", "algo", "config", "history")}
     torch.save(shipped, dest / "policy.pt")
-    if (run / "learning_curve.png").exists():
-        shutil.copy(run / "learning_curve.png", dest / "learning_curve.png")
+    cfg0 = OmegaConf.create(ckpt["config"])
+    # the learning curve from the run's full history (the run may have been stopped before its end)
+    plot_history(last["history"], dest / "learning_curve.png", f"{args.name}: {last['algo']} on {cfg0.world.name} (seed {cfg0.seed})",
+                 int(cfg0.train.eval_episodes))
     evals = {}
     for world in args.worlds:
         res = evaluate(eval_config(str(dest / "policy.pt"), world, args.episodes, False), dest / f"eval_{world}")

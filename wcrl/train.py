@@ -279,32 +279,38 @@ class Trainer:
                 "last_eval": self.history["eval"][-1] if self.history["eval"] else None}
 
     def plot(self) -> None:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        fig, ax = plt.subplots(figsize=(7, 4))
-        if self.history["train"]:
-            tr = np.asarray(self.history["train"])
-            k = max(1, len(tr) // 50)
-            smooth = np.convolve(tr[:, 1], np.ones(k) / k, mode="valid")
-            ax.plot(tr[k - 1:, 0], smooth, label=f"training episodes (mean of {k})", alpha=0.8)
-        if self.history["eval"]:
-            ev = np.asarray(self.history["eval"])
-            ax.plot(ev[:, 0], ev[:, 1], "o-", label=f"evaluation ({self.cfg.train.eval_episodes} episodes, deterministic)")
-        ax.set_xlabel("env steps")
-        ax.set_ylabel("episode return")
-        ax.set_title(f"{self.cfg.algo.name} on {self.cfg.world.name} (seed {self.cfg.seed})")
-        ax.grid(alpha=0.3)
-        ax.legend()
-        fig.tight_layout()
-        fig.savefig(self.run_dir / "learning_curve.png", dpi=110)
-        plt.close(fig)
+        plot_history(self.history, self.run_dir / "learning_curve.png",
+                     f"{self.cfg.algo.name} on {self.cfg.world.name} (seed {self.cfg.seed})", int(self.cfg.train.eval_episodes))
 
     def close(self) -> None:
         self.env.close()
         self.eval_env.close()
+
+
+def plot_history(history: dict, path: Path, title: str, eval_episodes: int = 5) -> None:
+    """Learning curve: smoothed training-episode returns and the periodic evaluations."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    if history["train"]:
+        tr = np.asarray(history["train"])
+        k = max(1, len(tr) // 50)
+        smooth = np.convolve(tr[:, 1], np.ones(k) / k, mode="valid")
+        ax.plot(tr[k - 1:, 0], smooth, label=f"training episodes (mean of {k})", alpha=0.8)
+    if history["eval"]:
+        ev = np.asarray(history["eval"])
+        ax.plot(ev[:, 0], ev[:, 1], "o-", label=f"evaluation ({eval_episodes} episodes, deterministic)")
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("episode return")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def train(cfg: DictConfig, run_dir: Path) -> dict:
