@@ -1,0 +1,91 @@
+"""Evaluation: the Sec. 3.5.2 safety mechanism, the metrics tables, the Chapter 3 table builders."""
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from wcrl.config import compose
+from wcrl.reproduce import table_3_4, table_3_5
+from wcrl.safety import SafetyFilter
+from wcrl.sim.robot import RobotParams
+from wcrl.sim.sensors import RangeSensorConfig, build_layout
+
+LAYOUT = build_layout("sonar", RangeSensorConfig(), RobotParams())
+# default layout: 0 front (0 deg), 1/2 front +-30, 3/4 front +-60, then pairs of side sonars (+90 left, -90 right)
+
+
+def _filtered(sonar_idx_close: int, action):
+    f = SafetyFilter(LAYOUT, 0.67, 1.3, threshold=0.25)
+    sonar = torch.full((11,), 3.0)
+    sonar[sonar_idx_close] = 0.1
+    td = f(TensorDict({"sonar": sonar, "action": torch.tensor(action)}, []))
+    return td["action"], bool(td["safety_stop"])
+
+
+def test_safety_stops_forward_motion_into_a_front_obstacle():
+    action, stop = _filtered(0, [0.8, 0.0])
+    assert stop and torch.equal(action, torch.zeros(2))
+
+
+def test_safety_lets_the_chair_back_away_or_turn_in_place():
+    action, stop = _filtered(0, [-0.5, 0.0])
+    assert not stop and torch.equal(action, torch.tensor([-0.5, 0.0]))
+    action, stop = _filtered(0, [0.0, 1.0])  # the front mount moves sideways, not toward the wall
+    assert not stop
+
+
+def test_safety_side_sonar_blocks_turning_into_the_wall_only():
+    left = 5  # first side pair: +90 deg (left)
+    assert LAYOUT.mounts[left][2] == pytest.approx(torch.pi / 2)
+    assert not _filtered(left, [0.6, 0.0])[1]  # driving straight past a wall is fine
+    assert _filtered(left, [0.0, 1.0])[1]  # turning left swings the front-left mount into it
+    assert not _filtered(left, [0.0, -1.0])[1]
+
+
+def test_safety_batched():
+    f = SafetyFilter(LAYOUT, 0.67, 1.3, threshold=0.25)
+    sonar = torch.full((3, 11), 3.0)
+    sonar[1, 0] = 0.1
+    td = f(TensorDict({"sonar": sonar, "action": torch.tensor([[0.5, 0.0]] * 3)}, [3]))
+    assert td["safety_stop"].squeeze(-1).tolist() == [False, True, False]
+
+
+@pytest.fixture(scope="module")
+def tiny_checkpoint(tmp_path_factory):
+    from wcrl.train import train
+
+    run = tmp_path_factory.mktemp("run")
+    cfg = compose("train", ["train.total_steps=200", "train.init_random_steps=100", "train.batch_size=32", "train.buffer_size=1000",
+                            "train.num_envs=2", "train.frames_per_batch=20", "train.eval_every=200", "train.eval_episodes=1",
+                            "train.checkpoint_every=200", "world.max_steps=50", "train.progress_bar=false"])
+    train(cfg, run)
+    return run / "checkpoints" / "best.pt"
+
+
+@pytest.mark.parametrize("safety", [False, True])
+def test_evaluate_writes_tables(tiny_checkpoint, tmp_path, safety):
+    from wcrl.evaluate import evaluate
+
+    cfg = compose("evaluate", [f"checkpoint={tiny_checkpoint}", "eval.episodes=2", "eval.max_steps=40", "eval.latency_samples=50",
+                               f"eval.safety={str(safety).lower()}", "world=wst_unseen"])
+    out = evaluate(cfg, tmp_path)
+    assert [r["scenario"] for r in out["summary"]] == ["path1", "path2"]
+    assert all(r["episodes"] == 2 and 0 <= r["goal_success"] <= 1 for r in out["summary"])
+    assert out["summary"][0]["policy"] == ("sac(safe)" if safety else "sac")
+    assert out["latency"]["p99_ms"] >= out["latency"]["p50_ms"] > 0
+    saved = json.loads((tmp_path / "eval_summary.json").read_text())
+    assert saved["summary"] == json.loads(json.dumps(out["summary"]))
+    assert (tmp_path / "trajectories.png").stat().st_size > 10_000
+    assert len((tmp_path / "eval_episodes.csv").read_text().splitlines()) == 1 + 4
+
+
+def test_table_builders(tmp_path):
+    row = {"scenario": "sc1", "full_success": 0.5, "goal_success": 0.75, "collisions_per_episode": 0.25, "time_s": 60.0,
+           "steps": 1200.0, "reward": 10.0}
+    t4 = table_3_4({("wst_train", "RL"): [row]}, tmp_path / "t4.md")
+    assert "50.0% (88.0%)" in t4 and "not run" in t4
+    t5 = table_3_5({"baseline": [row]}, tmp_path / "t5.md")
+    assert "75.0% (93.3%)" in t5 and (tmp_path / "t5.md").exists()
