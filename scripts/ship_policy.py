@@ -15,7 +15,6 @@ import argparse
 import json
 import os
 import platform
-import subprocess
 from pathlib import Path
 
 import torch

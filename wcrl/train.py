@@ -28,10 +28,9 @@ import hydra
 import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
-from tensordict import TensorDict
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, ReplayBuffer
-from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
+from torchrl.envs import Compose, RewardSum, StepCounter
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from .algos import AlgoParts, param_groups
@@ -82,7 +81,7 @@ def make_logger(cfg: DictConfig, log_dir: Path):
     try:
         target = hydra.utils.get_class(cfg.logger._target_)
         if "Tensorboard" in cfg.logger._target_:
-            import tensorboard  # noqa: F401
+            import tensorboard  # noqa: F401  (TorchRL imports it lazily; fail early with a clear message)
     except ImportError as exc:
         raise ImportError(f"logger={cfg.logger._target_.split('.')[-1]} needs an extra package: {exc} "
                           "(pip install 'wcrl[tensorboard]' for TensorBoard)") from exc

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields, replace
 from typing import Any, Mapping
+from ..options import dataclass_from_mapping
 
 
 @dataclass(frozen=True)
@@ -63,12 +64,7 @@ class RobotParams:
     @classmethod
     def from_mapping(cls, cfg: Mapping[str, Any] | None) -> "RobotParams":
         """Build from a config mapping, rejecting unknown keys by name."""
-        cfg = dict(cfg or {})
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(cfg) - known)
-        if unknown:
-            raise ValueError(f"unknown robot parameter(s) {unknown}; known: {sorted(known)}")
-        params = cls(**cfg)
+        params = dataclass_from_mapping(cls, cfg, "robot")
         params.validate()
         return params
 

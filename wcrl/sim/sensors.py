@@ -11,11 +11,12 @@ the simulator transforms them with the chassis pose.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from ..options import dataclass_from_mapping
 from .robot import RobotParams
 
 # Default sonar layout (THESIS_NOTES 1: front fully covered, both sides, no rear): five sonars on
@@ -63,12 +64,7 @@ class RangeSensorConfig:
 
     @classmethod
     def from_mapping(cls, cfg: Mapping[str, Any]) -> "RangeSensorConfig":
-        cfg = dict(cfg)
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(cfg) - known)
-        if unknown:
-            raise ValueError(f"unknown range-sensor option(s) {unknown}; known: {sorted(known)}")
-        out = cls(**cfg)
+        out = dataclass_from_mapping(cls, cfg, "range-sensor")
         if out.kind not in ("sonar", "lidar"):
             raise ValueError(f"unknown range sensor kind {out.kind!r}; expected 'sonar' or 'lidar'")
         for name in ("max_range", "fov_deg", "mount_height"):

@@ -14,26 +14,18 @@ import operator
 import os
 import tempfile
 import time
-from dataclasses import dataclass, fields
-from typing import Any, Mapping
+from dataclasses import dataclass
+from typing import Mapping
 
 import numpy as np
 import pybullet as pb
 
+from ..options import dataclass_from_mapping
 from .builder import ROBOT_GROUP, WORLD_GROUP, BuiltWorld, build_world
 from .procedural import ArenaLayout, build_arena_obstacles, sample_arena
 from .robot import RobotParams, cuboid_inertia, wheel_speeds, wheelchair_urdf
 from .sensors import RangeSensorConfig, RayLayout, build_layout
 from .world import Pose2D, World
-
-
-def _from_mapping(cls, cfg: Mapping[str, Any] | None, what: str):
-    cfg = dict(cfg or {})
-    known = {f.name for f in fields(cls)}
-    unknown = sorted(set(cfg) - known)
-    if unknown:
-        raise ValueError(f"unknown {what} option(s) {unknown}; known: {sorted(known)}")
-    return cls(**cfg)
 
 
 @dataclass
@@ -47,7 +39,7 @@ class PhysicsConfig:
 
     @classmethod
     def from_mapping(cls, cfg):
-        out = _from_mapping(cls, cfg, "physics")
+        out = dataclass_from_mapping(cls, cfg, "physics")
         if not (out.time_step > 0 and out.control_period >= out.time_step and out.solver_iterations >= 1):
             raise ValueError("physics needs time_step > 0, control_period >= time_step, solver_iterations >= 1")
         return out
@@ -69,7 +61,7 @@ class RandomizationConfig:
 
     @classmethod
     def from_mapping(cls, cfg):
-        out = _from_mapping(cls, cfg, "randomization")
+        out = dataclass_from_mapping(cls, cfg, "randomization")
         if out.mass_range is not None:
             lo, hi = out.mass_range
             if not 0 < lo <= hi:

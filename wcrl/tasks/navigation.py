@@ -16,11 +16,12 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry import heading_difference, point_along, polyline_length
+from ..options import dataclass_from_mapping
+from ..geometry import heading_difference, point_along
 from ..sim.procedural import sample_free_point
 from ..sim.simulator import WheelchairSim
 from ..sim.world import Pose2D, Scenario
@@ -47,12 +48,7 @@ class TaskConfig:
 
     @classmethod
     def from_mapping(cls, cfg):
-        cfg = dict(cfg or {})
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(cfg) - known)
-        if unknown:
-            raise ValueError(f"unknown task option(s) {unknown}; known: {sorted(known)}")
-        out = cls(**cfg)
+        out = dataclass_from_mapping(cls, cfg, "task")
         if out.reset_mode not in ("train", "eval"):
             raise ValueError(f"unknown reset_mode {out.reset_mode!r}; expected 'train' or 'eval'")
         if out.pose_source not in ("odometry", "ground_truth"):

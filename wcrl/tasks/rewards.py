@@ -17,7 +17,8 @@ Errata and choices (each constant here is configuration, ``conf/task/*.yaml``):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
+from ..options import dataclass_from_mapping
 
 
 @dataclass
@@ -45,12 +46,7 @@ class RewardConfig:
 
     @classmethod
     def from_mapping(cls, cfg):
-        cfg = dict(cfg or {})
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(cfg) - known)
-        if unknown:
-            raise ValueError(f"unknown reward option(s) {unknown}; known: {sorted(known)}")
-        out = cls(**cfg)
+        out = dataclass_from_mapping(cls, cfg, "reward")
         if out.mode not in ("autonomous", "shared_control"):
             raise ValueError(f"unknown reward mode {out.mode!r}; expected 'autonomous' or 'shared_control'")
         if out.d_min_window < 1:
