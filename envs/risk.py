@@ -1,0 +1,166 @@
+"""State risk of the user's intended command (Sec. 4.3.3, Eq. 4.10-4.11, THESIS_NOTES 5).
+
+For the noisy user command u = [v, w] (normalised, in [-1, 1]) and the range readings::
+
+    r_v = exp(-(minFrontRange - minSafetyRange) / v)            (4.10)
+    r_w = exp(-(minSideRange  - minSafetyRange) / |w|)          (4.11)
+
+clipped to [0, 1]. minSideRange is over the side sensors on the side the user turns to (w > 0:
+left, w < 0: right). Edge cases (the thesis leaves them open):
+
+* zero intent (v == 0, resp. w == 0) -> zero risk, whatever the ranges (nothing is commanded
+  toward the obstacle), even below the safety range;
+* a range at or below minSafetyRange with non-zero intent -> 1 (the exponent is >= 0, clipped);
+* far obstacles / +inf ranges -> close to / exactly 0;
+* reverse (v < 0): the chassis has no rear sonars (THESIS_NOTES 1), so the front sensors say
+  nothing about what is behind. ``reverse`` picks the rule:
+  ``"rear_side"`` (default): minFrontRange is replaced by the minimum of the rear-most side
+  sensors (the side mounts with the smallest x, both sides), the only sensors that see obstacles
+  next to the rear of the chassis (the corner that swings into walls when backing out of a
+  corridor or doorway); risk then grows with |v| like the forward case. It under-estimates
+  obstacles straight behind, which no sensor sees. ``"zero"``: reverse risk is 0 (the KL is never
+  discounted when reversing). ``"max"``: reverse risk is 1 (blind reversal always hands control to
+  the agent; this is what Eq. 4.10 with a negative v and clipping gives literally).
+  With no side sensors ``"rear_side"`` falls back to ``"zero"``.
+
+Sensor groups come from the mounts' yaw: front |yaw| < 75 deg, left yaw >= 75 deg, right
+yaw <= -75 deg (default layout, ``wcrl.sim.sensors.default_sonar_layout``: indices 0-4 front,
+5/7/9 left, 6/8/10 right, 9/10 the rear-most pair). NaN in an input raises ``ValueError`` naming
+the key.
+"""
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import Bounded, Composite
+from torchrl.envs.transforms import Transform
+
+__all__ = ["Risk", "sensor_groups"]
+
+_REVERSE = ("rear_side", "zero", "max")
+
+
+def sensor_groups(mounts_yaw_rad: np.ndarray, mounts_x: np.ndarray, side_deg: float = 75.0) -> dict[str, list[int]]:
+    """Indices of the front, left, right and rear-most side sensors from the mount yaws (radians)."""
+    yaw = np.degrees(np.arctan2(np.sin(mounts_yaw_rad), np.cos(mounts_yaw_rad)))  # wrap to (-180, 180]
+    front = [i for i, y in enumerate(yaw) if abs(y) < side_deg]
+    left = [i for i, y in enumerate(yaw) if y >= side_deg]
+    right = [i for i, y in enumerate(yaw) if y <= -side_deg]
+    sides = left + right
+    rear = []
+    if sides:
+        xs = np.asarray(mounts_x, dtype=float)
+        rear_l = [i for i in left if math.isclose(xs[i], xs[left].min(), abs_tol=1e-6)] if left else []
+        rear_r = [i for i in right if math.isclose(xs[i], xs[right].min(), abs_tol=1e-6)] if right else []
+        rear = sorted(rear_l + rear_r)
+    return {"front": front, "left": left, "right": right, "rear": rear}
+
+
+class Risk(Transform):
+    """Write ``risk`` [..., 2] = [r_v, r_w] in [0, 1] from ``sonar`` and ``user_action``.
+
+    Args:
+        layout: a ``RayLayout`` (its ``mounts`` are x, y, yaw in radians, e.g.
+            ``env.sim.layouts["sonar"]``), or a sequence of ``(x, y, yaw_deg)`` mounts (degrees, as
+            in ``default_sonar_layout``), or None for ``default_sonar_layout(RobotParams())``.
+        min_safety_range: metres (default 0.25, as ``RewardConfig.min_safety_range``).
+        reverse: the rule for v < 0, see the module docstring.
+        range_key, action_key, out_key: the keys read and written.
+    """
+
+    def __init__(
+        self,
+        layout=None,
+        min_safety_range: float = 0.25,
+        reverse: str = "rear_side",
+        range_key: str = "sonar",
+        action_key: str = "user_action",
+        out_key: str = "risk",
+        side_deg: float = 75.0,
+    ):
+        super().__init__(in_keys=[range_key, action_key], out_keys=[out_key])
+        if reverse not in _REVERSE:
+            raise ValueError(f"Risk reverse must be one of {_REVERSE}, got {reverse!r}")
+        if not float(min_safety_range) >= 0:
+            raise ValueError(f"min_safety_range must be >= 0, got {min_safety_range}")
+        if layout is None:
+            from wcrl.sim.robot import RobotParams
+            from wcrl.sim.sensors import default_sonar_layout
+
+            layout = default_sonar_layout(RobotParams())
+        if hasattr(layout, "mounts"):
+            m = np.asarray(layout.mounts, dtype=float).reshape(-1, 3)
+            x, yaw = m[:, 0], m[:, 2]
+        else:
+            m = np.asarray([tuple(t) for t in layout], dtype=float).reshape(-1, 3)
+            x, yaw = m[:, 0], np.radians(m[:, 2])
+        self.groups = sensor_groups(yaw, x, side_deg)
+        if not self.groups["front"]:
+            raise ValueError("Risk: the layout has no front sensor (|yaw| < 75 deg)")
+        self.n_readings = len(m)
+        self.min_safety_range = float(min_safety_range)
+        self.reverse = reverse if (reverse != "rear_side" or self.groups["rear"]) else "zero"
+        for name in ("front", "left", "right", "rear"):
+            self.register_buffer(f"_idx_{name}", torch.tensor(self.groups[name], dtype=torch.long))
+
+    @staticmethod
+    def _min(r: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
+        if idx.numel() == 0:
+            return torch.full(r.shape[:-1], math.inf, dtype=r.dtype, device=r.device)
+        return r.index_select(-1, idx.to(r.device)).amin(-1)
+
+    def _exp_risk(self, rng: torch.Tensor, intent: torch.Tensor) -> torch.Tensor:
+        """exp(-(rng - s) / intent) for intent > 0, clipped to [0, 1]; 0 where intent == 0."""
+        pos = intent > 0
+        r = torch.exp(-(rng - self.min_safety_range) / torch.where(pos, intent, torch.ones_like(intent)))
+        r = torch.nan_to_num(r, nan=0.0, posinf=1.0).clamp(0.0, 1.0)  # inf - inf cannot occur: ranges finite or +inf
+        return torch.where(pos, r, torch.zeros_like(r))
+
+    def compute(self, ranges: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        rk, ak = self.in_keys
+        if torch.isnan(ranges).any():
+            raise ValueError(f"NaN in range readings {rk!r}")
+        if torch.isnan(action).any():
+            raise ValueError(f"NaN in user command {ak!r}")
+        if ranges.shape[-1] != self.n_readings:
+            raise ValueError(f"{rk!r} has {ranges.shape[-1]} readings, the layout {self.n_readings}")
+        ranges = ranges.to(torch.float32)
+        v, w = action[..., 0].to(torch.float32).clamp(-1, 1), action[..., 1].to(torch.float32).clamp(-1, 1)
+        front = self._min(ranges, self._idx_front)
+        r_v = self._exp_risk(front, v)
+        if self.reverse == "rear_side":
+            r_rev = self._exp_risk(self._min(ranges, self._idx_rear), -v)
+        elif self.reverse == "max":
+            r_rev = (v < 0).to(torch.float32)
+        else:
+            r_rev = torch.zeros_like(v)
+        r_v = torch.where(v < 0, r_rev, r_v)
+        left, right = self._min(ranges, self._idx_left), self._min(ranges, self._idx_right)
+        side = torch.where(w > 0, left, right)
+        r_w = self._exp_risk(side, w.abs())
+        return torch.stack([r_v, r_w], -1)
+
+    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+        rk, ak = self.in_keys
+        for k in (rk, ak):
+            if k not in next_tensordict.keys():
+                raise KeyError(f"Risk needs {k!r} in the tensordict")
+        next_tensordict.set(self.out_keys[0], self.compute(next_tensordict.get(rk), next_tensordict.get(ak)))
+        return next_tensordict
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        return self._call(tensordict_reset)
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        ak = self.in_keys[1]
+        if ak in observation_spec.keys():
+            ref = observation_spec[ak]
+            shape, device = ref.shape, ref.device
+        else:
+            shape, device = (*observation_spec.shape, 2), observation_spec.device
+        observation_spec[self.out_keys[0]] = Bounded(0.0, 1.0, shape=shape, dtype=torch.float32, device=device)
+        return observation_spec

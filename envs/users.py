@@ -1,0 +1,295 @@
+"""Simulated disabled users (Sec. 4.2.1, Algorithms 4-6) and the user-intent prior (Eq. 4.1).
+
+The transforms sit in a ``TransformedEnv`` after the transform that writes the clean user command
+(the autonomous policy's action) under ``user_action_clean`` [..., 2] in [-1, 1]. Each noise model
+reads that key and writes the corrupted command ``user_action`` [..., 2] in [-1, 1], the only
+command the shared-control system sees (THESIS_NOTES 4):
+
+* :class:`OptimalUser` - no noise (``user_action = user_action_clean``).
+* :class:`LaggyUser` (Algorithm 4) - with probability ``p`` repeat the previous *corrupted* action
+  (THESIS_NOTES 4; Algorithm 4 prints u^h_{t-1}, but "repeat the previous action" and the geometric
+  hold times of the text need the previously *emitted* action), else pass the clean one.
+* :class:`ShakyUser` (Algorithm 5) - add N(0, sigma^2) per dimension, clip to [-1, 1].
+* :class:`TwitchyUser` (Algorithm 6) - with probability ``p`` replace the command by a uniform
+  random action in [-1, 1]^2.
+
+Batches: every env of a batch [N] (any leading batch shape) draws independently; the state (the
+laggy memory, the last emitted command) is kept per env.
+
+Resets: in ``_reset`` (TorchRL partial resets via the ``"_reset"`` mask) the envs being reset get a
+fresh command computed from the fresh clean command; the laggy memory of those envs is replaced by
+the fresh clean command (so the first command of an episode is never a stale one from the previous
+episode); the envs *not* being reset keep their memory and re-emit their last command unchanged (TorchRL
+discards their reset values anyway).
+
+Seeding: each transform owns a ``torch.Generator`` seeded from its ``seed`` argument. In TorchRL
+0.14 ``TransformedEnv.set_seed`` only seeds the base env (``TransformedEnv._set_seed`` is a no-op
+and transforms have no seeding hook), so the env's seed does not reach the transforms: call
+``transform.set_seed(seed)`` (alias ``_set_seed``) explicitly, e.g. with the seed returned by
+``env.set_seed(seed)``. The same seed gives the same sequence of draws.
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import Bounded, Composite, Unbounded
+from torchrl.envs.transforms import Transform
+
+__all__ = ["OptimalUser", "LaggyUser", "ShakyUser", "TwitchyUser", "UserPrior", "reset_mask"]
+
+
+def reset_mask(tensordict: TensorDictBase | None, batch_shape: torch.Size, device) -> torch.Tensor:
+    """The envs being reset, as a bool tensor of ``batch_shape`` (all True without a ``"_reset"``)."""
+    if tensordict is not None and "_reset" in tensordict.keys():
+        r = tensordict.get("_reset").to(device=device, dtype=torch.bool)
+        if len(batch_shape) == 0:
+            return r.reshape(-1).any()
+        return r.reshape(*batch_shape, -1).any(-1)
+    return torch.ones(batch_shape, dtype=torch.bool, device=device)
+
+
+def _check_finite(x: torch.Tensor, key) -> None:
+    if not torch.isfinite(x).all():
+        raise ValueError(f"non-finite (NaN/inf) values in {key!r}")
+
+
+class _SeededTransform(Transform):
+    """A transform owning a ``torch.Generator`` (see the module docstring for seeding)."""
+
+    def __init__(self, in_keys, out_keys, seed: int | None = 0):
+        super().__init__(in_keys=in_keys, out_keys=out_keys)
+        self.generator = torch.Generator()
+        self.set_seed(seed)
+
+    def set_seed(self, seed: int | None) -> int:
+        """Reseed the generator (``None``: a non-deterministic seed). Returns the seed used."""
+        seed = int(torch.seed() if seed is None else seed)
+        self.seed = seed
+        self.generator.manual_seed(seed)
+        return seed
+
+    def _set_seed(self, seed: int | None) -> None:
+        self.set_seed(seed)
+
+    def _gen_for(self, device: torch.device) -> torch.Generator:
+        if device.type != self.generator.device.type:
+            g = torch.Generator(device=device)
+            g.manual_seed(self.seed)
+            self.generator = g
+        return self.generator
+
+
+class _UserNoise(_SeededTransform):
+    """Base class: ``out_key = corrupt(in_key)``, with a per-env last command and reset handling."""
+
+    def __init__(self, seed: int | None = 0, in_key: str = "user_action_clean", out_key: str = "user_action"):
+        super().__init__(in_keys=[in_key], out_keys=[out_key], seed=seed)
+        self._prev: torch.Tensor | None = None  # last emitted command, per env
+
+    # subclasses: the corrupted command from the clean one and the previous emitted one
+    def _corrupt(self, clean: torch.Tensor, prev: torch.Tensor) -> torch.Tensor:
+        raise NotImplementedError
+
+    def _clean(self, td: TensorDictBase) -> torch.Tensor:
+        key = self.in_keys[0]
+        if key not in td.keys():
+            raise KeyError(f"{type(self).__name__} needs {key!r} (the clean user command) in the tensordict")
+        clean = td.get(key)
+        if clean.shape[-1] != 2:
+            raise ValueError(f"{key!r} must have 2 values (v, w), got shape {tuple(clean.shape)}")
+        _check_finite(clean, key)
+        return clean.clamp(-1.0, 1.0)
+
+    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+        clean = self._clean(next_tensordict)
+        prev = self._prev
+        if prev is None or prev.shape != clean.shape or prev.device != clean.device:
+            prev = clean  # no memory yet (first step without a reset)
+        out = self._corrupt(clean, prev).clamp(-1.0, 1.0).to(clean.dtype)
+        self._prev = out.detach().clone()
+        next_tensordict.set(self.out_keys[0], out)
+        return next_tensordict
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        clean = self._clean(tensordict_reset)
+        mask = reset_mask(tensordict, clean.shape[:-1], clean.device)
+        prev = self._prev
+        if prev is None or prev.shape != clean.shape or prev.device != clean.device:
+            prev, mask = clean, torch.ones_like(mask)  # no memory: everything starts fresh
+        # envs being reset: memory := fresh clean command, then one corrupted draw from it
+        fresh = self._corrupt(clean, clean).clamp(-1.0, 1.0).to(clean.dtype)
+        out = torch.where(mask.unsqueeze(-1), fresh, prev)
+        self._prev = out.detach().clone()
+        tensordict_reset.set(self.out_keys[0], out)
+        return tensordict_reset
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        key = self.in_keys[0]
+        if key in observation_spec.keys():
+            ref = observation_spec[key]
+            shape, device = ref.shape, ref.device
+        else:
+            shape, device = (*observation_spec.shape, 2), observation_spec.device
+        observation_spec[self.out_keys[0]] = Bounded(-1.0, 1.0, shape=shape, dtype=torch.float32, device=device)
+        return observation_spec
+
+    def _rand(self, shape, device) -> torch.Tensor:
+        return torch.rand(shape, generator=self._gen_for(device), device=device)
+
+
+class OptimalUser(_UserNoise):
+    """The noise-free user: ``user_action = user_action_clean`` (clipped to [-1, 1])."""
+
+    def __init__(self, seed: int | None = 0, in_key: str = "user_action_clean", out_key: str = "user_action"):
+        super().__init__(seed=seed, in_key=in_key, out_key=out_key)
+
+    def _corrupt(self, clean, prev):
+        return clean
+
+
+def _prob(p: float, name: str) -> float:
+    p = float(p)
+    if not 0.0 <= p <= 1.0:
+        raise ValueError(f"{name} must be in [0, 1], got {p}")
+    return p
+
+
+class LaggyUser(_UserNoise):
+    """Algorithm 4: with probability ``p`` (one draw per env and step) repeat the previous emitted
+    command, else emit the clean one. Thesis value p = 0.55 (``conf/user/laggy.yaml``)."""
+
+    def __init__(self, p: float = 0.55, seed: int | None = 0, in_key: str = "user_action_clean", out_key: str = "user_action"):
+        super().__init__(seed=seed, in_key=in_key, out_key=out_key)
+        self.p = _prob(p, "LaggyUser p")
+
+    def _corrupt(self, clean, prev):
+        repeat = self._rand(clean.shape[:-1], clean.device) < self.p
+        return torch.where(repeat.unsqueeze(-1), prev, clean)
+
+
+class ShakyUser(_UserNoise):
+    """Algorithm 5: add N(0, sigma^2) independently to v and w, clip to [-1, 1]. Thesis value
+    sigma = 0.6 (``conf/user/shaky.yaml``)."""
+
+    def __init__(self, sigma: float = 0.6, seed: int | None = 0, in_key: str = "user_action_clean", out_key: str = "user_action"):
+        super().__init__(seed=seed, in_key=in_key, out_key=out_key)
+        if not float(sigma) >= 0.0:
+            raise ValueError(f"ShakyUser sigma must be >= 0, got {sigma}")
+        self.sigma = float(sigma)
+
+    def _corrupt(self, clean, prev):
+        noise = torch.randn(clean.shape, generator=self._gen_for(clean.device), device=clean.device, dtype=clean.dtype)
+        return (clean + self.sigma * noise).clamp(-1.0, 1.0)
+
+
+class TwitchyUser(_UserNoise):
+    """Algorithm 6: with probability ``p`` (one draw per env and step) replace the command by a
+    uniform random action in [-1, 1]^2. Thesis value p = 0.45 (``conf/user/twitchy.yaml``)."""
+
+    def __init__(self, p: float = 0.45, seed: int | None = 0, in_key: str = "user_action_clean", out_key: str = "user_action"):
+        super().__init__(seed=seed, in_key=in_key, out_key=out_key)
+        self.p = _prob(p, "TwitchyUser p")
+
+    def _corrupt(self, clean, prev):
+        twitch = self._rand(clean.shape[:-1], clean.device) < self.p
+        rand = self._rand(clean.shape, clean.device).to(clean.dtype) * 2.0 - 1.0
+        return torch.where(twitch.unsqueeze(-1), rand, clean)
+
+
+class UserPrior(Transform):
+    """The user-intent prior (Eq. 4.1): a diagonal Gaussian over the action space.
+
+    Fixed (default, ``window=None``, the thesis's choice): ``user_prior_loc`` = the noisy command
+    ``user_action`` and ``user_prior_scale`` = ``scale`` (a scalar or one std per dimension).
+
+    Window variant (``window=n``, Sec. 4.2.2's alternative, unweighted): loc and scale are the mean
+    and (population) std of the last ``n`` commands of each env, the scale floored at ``min_scale``;
+    while an env has fewer than 2 commands in its window the scale is the configured ``scale``. At a
+    reset the window of the envs being reset is cleared and restarted with their fresh command.
+    """
+
+    def __init__(
+        self,
+        scale: float | Sequence[float] = 0.3,
+        window: int | None = None,
+        min_scale: float = 0.05,
+        in_key: str = "user_action",
+        loc_key: str = "user_prior_loc",
+        scale_key: str = "user_prior_scale",
+    ):
+        super().__init__(in_keys=[in_key], out_keys=[loc_key, scale_key])
+        s = torch.as_tensor(scale, dtype=torch.float32).reshape(-1)
+        if s.numel() not in (1, 2) or not bool((s > 0).all()):
+            raise ValueError(f"UserPrior scale must be one or two positive stds, got {scale}")
+        if window is not None and int(window) < 1:
+            raise ValueError(f"UserPrior window must be >= 1 or None, got {window}")
+        if not float(min_scale) > 0:
+            raise ValueError(f"UserPrior min_scale must be > 0, got {min_scale}")
+        self.register_buffer("_scale", s.expand(2).clone())
+        self.window = None if window is None else int(window)
+        self.min_scale = float(min_scale)
+        self._buf: torch.Tensor | None = None  # (*batch, window, 2), newest last
+        self._count: torch.Tensor | None = None  # (*batch,) commands in the window
+
+    def _cmd(self, td: TensorDictBase) -> torch.Tensor:
+        key = self.in_keys[0]
+        if key not in td.keys():
+            raise KeyError(f"UserPrior needs {key!r} (the noisy user command) in the tensordict")
+        u = td.get(key)
+        _check_finite(u, key)
+        return u
+
+    def _write(self, td: TensorDictBase, u: torch.Tensor, mask: torch.Tensor | None) -> TensorDictBase:
+        scale = self._scale.to(device=u.device, dtype=u.dtype).expand_as(u)
+        if self.window is None:
+            loc = u
+        else:
+            b = u.shape[:-1]
+            fresh = self._buf is None or self._buf.shape[:-2] != b or self._buf.device != u.device
+            if fresh:
+                self._buf = torch.zeros(*b, self.window, 2, dtype=u.dtype, device=u.device)
+                self._count = torch.zeros(b, dtype=torch.long, device=u.device)
+                mask = None
+            if mask is not None:  # reset: clear the window of the masked envs
+                self._count = torch.where(mask, torch.zeros_like(self._count), self._count)
+            self._buf = torch.cat([self._buf[..., 1:, :], u.detach().unsqueeze(-2)], -2)
+            self._count = (self._count + 1).clamp(max=self.window)
+            n = self._count
+            valid = (torch.arange(self.window, device=u.device) >= self.window - n.unsqueeze(-1)).unsqueeze(-1).to(u.dtype)
+            nf = n.unsqueeze(-1).to(u.dtype)
+            loc = (self._buf * valid).sum(-2) / nf
+            var = (((self._buf - loc.unsqueeze(-2)) ** 2) * valid).sum(-2) / nf
+            fitted = var.sqrt().clamp_min(self.min_scale)
+            scale = torch.where((n >= 2).unsqueeze(-1), fitted, scale)
+        td.set(self.out_keys[0], loc)
+        td.set(self.out_keys[1], scale.contiguous())
+        return td
+
+    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+        return self._write(next_tensordict, self._cmd(next_tensordict), None)
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        u = self._cmd(tensordict_reset)
+        mask = reset_mask(tensordict, u.shape[:-1], u.device)
+        if self.window is not None and self._buf is not None and self._buf.shape[:-2] == u.shape[:-1]:
+            # envs not being reset must keep their window untouched: undo their push afterwards
+            old_buf, old_count = self._buf.clone(), self._count.clone()
+            self._write(tensordict_reset, u, mask)
+            keep = ~mask
+            self._buf = torch.where(keep[..., None, None], old_buf, self._buf)
+            self._count = torch.where(keep, old_count, self._count)
+            return tensordict_reset
+        return self._write(tensordict_reset, u, mask)
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        key = self.in_keys[0]
+        if key in observation_spec.keys():
+            ref = observation_spec[key]
+            shape, device = ref.shape, ref.device
+        else:
+            shape, device = (*observation_spec.shape, 2), observation_spec.device
+        observation_spec[self.out_keys[0]] = Bounded(-1.0, 1.0, shape=shape, dtype=torch.float32, device=device)
+        observation_spec[self.out_keys[1]] = Unbounded(shape=shape, dtype=torch.float32, device=device)
+        return observation_spec
