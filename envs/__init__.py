@@ -2,6 +2,8 @@
 from .wheelchair_env import WheelchairEnv
 from .transforms import ObservationAssembler, ObsEntry, autonomous_observation
 from .factory import make_env
+from .risk import Risk
+from .users import LaggyUser, OptimalUser, ShakyUser, TwitchyUser, UserPrior
 from .discrete import DiscreteActions
 
-__all__ = ["WheelchairEnv", "ObservationAssembler", "ObsEntry", "autonomous_observation", "make_env", "DiscreteActions"]
+__all__ = ["WheelchairEnv", "ObservationAssembler", "ObsEntry", "autonomous_observation", "make_env", "Risk", "LaggyUser", "OptimalUser", "ShakyUser", "TwitchyUser", "UserPrior", "DiscreteActions"]
