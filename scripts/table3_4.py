@@ -9,6 +9,7 @@ the baselines issue.
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 from wcrl.evaluate import evaluate
@@ -23,12 +24,19 @@ def main(argv=None) -> str:
     ap.add_argument("--episodes", type=int, default=100)
     ap.add_argument("--max-steps", type=int, default=None)
     ap.add_argument("--out", default=str(ROOT / "docs" / "results"))
+    ap.add_argument("--from-shipped", action="store_true",
+                    help="RL rows from the evaluations ship_policy.py stored beside the checkpoint; RL(safe) rows are not run")
     args = ap.parse_args(argv)
     ckpt = args.checkpoint or str(ROOT / load_manifest(ROOT / "policies" / "manifest.yaml")["baseline"])
     out = Path(args.out)
     results = {}
     for world in ("wst_train", "wst_unseen"):
         for variant, safety in (("RL", False), ("RL(safe)", True)):
+            if args.from_shipped:
+                stored = Path(ckpt).parent / f"eval_{world}" / "eval_summary.json"
+                if not safety and stored.exists():
+                    results[(world, variant)] = json.loads(stored.read_text())["summary"]
+                continue
             folder = out / "table3_4" / f"{world}_{'safe' if safety else 'rl'}"
             res = evaluate(eval_config(ckpt, world, args.episodes, safety, max_steps=args.max_steps), folder)
             results[(world, variant)] = res["summary"]

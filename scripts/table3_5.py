@@ -8,6 +8,7 @@ lidar, dqn); a variant without a checkpoint is reported as "not run". Writes ``t
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 from wcrl.evaluate import evaluate
@@ -23,12 +24,18 @@ def main(argv=None) -> str:
     ap.add_argument("--max-steps", type=int, default=None)
     ap.add_argument("--only", nargs="*", default=None)
     ap.add_argument("--out", default=str(ROOT / "docs" / "results"))
+    ap.add_argument("--from-shipped", action="store_true",
+                    help="use the evaluations ship_policy.py stored beside each checkpoint (eval_wst_train/) instead of re-running")
     args = ap.parse_args(argv)
     manifest = load_manifest(ROOT / "policies" / "manifest.yaml")
     out = Path(args.out)
     results = {}
     for key, label in VARIANTS.items():
         if key not in manifest or (args.only and key not in args.only):
+            continue
+        if args.from_shipped:
+            stored = (ROOT / manifest[key]).parent / "eval_wst_train" / "eval_summary.json"
+            results[label] = json.loads(stored.read_text())["summary"]
             continue
         res = evaluate(eval_config(str(ROOT / manifest[key]), "wst_train", args.episodes, False, max_steps=args.max_steps),
                        out / "table3_5" / key)

@@ -73,6 +73,7 @@ def table_3_4(results: dict, out: Path) -> str:
                               f"{fmt(r['time_s'], digits=1)} ({fmt(ref[2], digits=1)})"]
             lines.append("| " + " | ".join(cells) + " |")
     text = "\n".join(lines) + "\n"
+    out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(text)
     return text
 
@@ -94,6 +95,7 @@ def table_3_5(results: dict, out: Path) -> str:
             refs = [fmt(ref[0], True), fmt(ref[1], True), fmt(ref[2]), fmt(ref[3]), fmt(ref[4])]
             lines.append("| " + " | ".join([sc.replace("sc", "Sc."), variant] + [f"{g} ({t})" for g, t in zip(got, refs)]) + " |")
     text = "\n".join(lines) + "\n"
+    out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(text)
     return text
 
