@@ -39,6 +39,8 @@ from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite
 from torchrl.envs.transforms import Transform
 
+from .users import command_shape
+
 __all__ = ["Risk", "sensor_groups"]
 
 _REVERSE = ("rear_side", "zero", "max")
@@ -156,11 +158,6 @@ class Risk(Transform):
         return self._call(tensordict_reset)
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
-        ak = self.in_keys[1]
-        if ak in observation_spec.keys():
-            ref = observation_spec[ak]
-            shape, device = ref.shape, ref.device
-        else:
-            shape, device = (*observation_spec.shape, 2), observation_spec.device
+        shape, device = command_shape(observation_spec, self.in_keys[1])
         observation_spec[self.out_keys[0]] = Bounded(0.0, 1.0, shape=shape, dtype=torch.float32, device=device)
         return observation_spec

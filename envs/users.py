@@ -55,6 +55,15 @@ def _check_finite(x: torch.Tensor, key) -> None:
         raise ValueError(f"non-finite (NaN/inf) values in {key!r}")
 
 
+
+def command_shape(observation_spec: Composite, key) -> tuple:
+    """(shape, device) of a 2-value command entry: that of ``key`` when the spec has it, else
+    the spec's batch shape + (2,) (the key is written by a transform later in the stack)."""
+    if key in observation_spec.keys():
+        ref = observation_spec[key]
+        return ref.shape, ref.device
+    return (*observation_spec.shape, 2), observation_spec.device
+
 class _SeededTransform(Transform):
     """A transform owning a ``torch.Generator`` (see the module docstring for seeding)."""
 
@@ -126,12 +135,7 @@ class _UserNoise(_SeededTransform):
         return tensordict_reset
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
-        key = self.in_keys[0]
-        if key in observation_spec.keys():
-            ref = observation_spec[key]
-            shape, device = ref.shape, ref.device
-        else:
-            shape, device = (*observation_spec.shape, 2), observation_spec.device
+        shape, device = command_shape(observation_spec, self.in_keys[0])
         observation_spec[self.out_keys[0]] = Bounded(-1.0, 1.0, shape=shape, dtype=torch.float32, device=device)
         return observation_spec
 
@@ -284,12 +288,7 @@ class UserPrior(Transform):
         return self._write(tensordict_reset, u, mask)
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
-        key = self.in_keys[0]
-        if key in observation_spec.keys():
-            ref = observation_spec[key]
-            shape, device = ref.shape, ref.device
-        else:
-            shape, device = (*observation_spec.shape, 2), observation_spec.device
+        shape, device = command_shape(observation_spec, self.in_keys[0])
         observation_spec[self.out_keys[0]] = Bounded(-1.0, 1.0, shape=shape, dtype=torch.float32, device=device)
         observation_spec[self.out_keys[1]] = Unbounded(shape=shape, dtype=torch.float32, device=device)
         return observation_spec
