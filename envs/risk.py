@@ -31,7 +31,6 @@ the key.
 from __future__ import annotations
 
 import math
-from typing import Sequence
 
 import numpy as np
 import torch
