@@ -5,8 +5,9 @@ A sonar (SRF08-like) reads the nearest echo inside a 50-degree cone up to 3 m. I
 reading being the minimum hit distance. The LiDAR is one ray per beam over 180 degrees, mounted
 just beyond the footrests. All rays of all sensors are cast in one ``rayTestBatch`` call.
 
-Ray end points are precomputed once in the chassis frame (see :mod:`wcrl.sim.robot`); per step
-the simulator transforms them with the chassis pose.
+Ray end points are precomputed once in the chassis frame (see :mod:`wcrl.sim.robot`); the
+simulator casts them relative to the chassis body (``rayTestBatch``'s ``parentObjectUniqueId``),
+so no per-step transform is computed in Python.
 """
 from __future__ import annotations
 

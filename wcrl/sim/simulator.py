@@ -115,8 +115,6 @@ class WheelchairSim:
         self._episodes = 0
         self._state_id = pb.saveState(physicsClientId=c)
         n_rays = sum(l.n_rays for l in self.layouts.values())
-        self._ray_from_local = np.concatenate([l.origins for l in self.layouts.values()])
-        self._ray_to_local = np.concatenate([l.ends for l in self.layouts.values()])
         self._ray_slices = {}
         start = 0
         for name, l in self.layouts.items():
@@ -125,10 +123,9 @@ class WheelchairSim:
         self.n_rays = n_rays
         # rays are cast in the chassis's PyBullet frame (its centre of mass): constant arrays, so
         # no per-step transform (rayTestBatch's parentObjectUniqueId)
-        self._ray_from_com = np.ascontiguousarray(self._ray_from_local - self._com_offset)
-        self._ray_to_com = np.ascontiguousarray(self._ray_to_local - self._com_offset)
+        self._ray_from_com = np.concatenate([l.origins for l in self.layouts.values()]) - self._com_offset
+        self._ray_to_com = np.concatenate([l.ends for l in self.layouts.values()]) - self._com_offset
         self._cmd = [0.0, 0.0]
-        self.last: dict[str, np.ndarray] = {}
         #: set to a dict to accumulate seconds spent in stepSimulation ("physics") and
         #: rayTestBatch ("rays") (scripts/bench_env.py); None (default) costs nothing
         self.profile: dict[str, float] | None = None
@@ -329,7 +326,6 @@ class WheelchairSim:
         out["contact"] = np.array([contact])
         out["clearance"] = np.array([clearance])
         out["dt"] = np.array([dt])
-        self.last = out
         return out
 
     def close(self) -> None:
