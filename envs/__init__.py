@@ -5,5 +5,9 @@ from .factory import make_env
 from .risk import Risk
 from .users import LaggyUser, OptimalUser, ShakyUser, TwitchyUser, UserPrior
 from .discrete import DiscreteActions
+from .autonomous_user import AutonomousUser
+from .agreeability import AgreeabilityReward
+from .shared_control import SharedControlEnv, ZeroRisk, user_passthrough_policy
 
-__all__ = ["WheelchairEnv", "ObservationAssembler", "ObsEntry", "autonomous_observation", "make_env", "Risk", "LaggyUser", "OptimalUser", "ShakyUser", "TwitchyUser", "UserPrior", "DiscreteActions"]
+__all__ = ["WheelchairEnv", "ObservationAssembler", "ObsEntry", "autonomous_observation", "make_env", "Risk", "LaggyUser", "OptimalUser", "ShakyUser", "TwitchyUser", "UserPrior", "DiscreteActions",
+           "AutonomousUser", "AgreeabilityReward", "SharedControlEnv", "ZeroRisk", "user_passthrough_policy"]

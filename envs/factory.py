@@ -3,9 +3,13 @@
 ``make_env(cfg)`` reads the groups of ``conf/``: ``world``, ``robot``, ``sensors`` (range sensors,
 the observation entries and the history length), ``physics``, ``randomization`` and ``task``
 (task and reward settings). It returns ``TransformedEnv(WheelchairEnv, ObservationAssembler
-[+ CatFrames])``. ``make_env(cfg, num_envs=N)`` batches N chairs natively in one
-process; ``make_batched_env`` wraps unbatched envs in a ``SerialEnv`` or ``ParallelEnv`` (one
-PyBullet client per worker), seeding worker ``i`` with ``seed + i``.
+[+ CatFrames])``; for shared control (``task=shared_control``: ``task.reward.mode ==
+"shared_control"``) a :class:`~wcrl.envs.shared_control.SharedControlEnv` with the simulated user
+(``task.user_model`` + ``cfg.user``), the risk, the user prior and the 17-value observation of
+``task.observation`` (see :mod:`wcrl.envs.shared_control`). ``make_env(cfg, num_envs=N)``
+batches N chairs natively in one process; ``make_batched_env`` wraps unbatched envs in a
+``SerialEnv`` or ``ParallelEnv`` (one PyBullet client per worker), seeding worker ``i`` with
+``seed + i``.
 """
 from __future__ import annotations
 
@@ -53,8 +57,12 @@ def make_base_env(cfg: Mapping, seed: int | None = None, num_envs: int | None = 
 def make_env(cfg: Mapping, seed: int | None = None, num_envs: int | None = None) -> TransformedEnv:
     """The env with its observation assembled as configured in ``cfg.sensors``.
 
-    ``num_envs`` chairs in one natively batched env (see :class:`WheelchairEnv`), or None."""
+    ``num_envs`` chairs in one natively batched env (see :class:`WheelchairEnv`), or None.
+    Shared control (``task.reward.mode == "shared_control"``): the user, noise, risk and prior
+    transforms and the ``task.observation`` of :mod:`wcrl.envs.shared_control` instead."""
     cfg = _plain(cfg)
+    if is_shared_control(cfg):
+        return _make_shared_control(cfg, seed, num_envs)
     base = make_base_env(cfg, seed, num_envs)
     sensors = cfg.get("sensors", {}) or {}
     entries = sensors.get("observation")
@@ -67,6 +75,25 @@ def make_env(cfg: Mapping, seed: int | None = None, num_envs: int | None = None)
     if history > 1:  # the current observation plus the past ones (Sec. 3.5.2, "+2 past")
         transforms.append(CatFrames(N=history, dim=-1, in_keys=["observation"], out_keys=["observation"]))
     return TransformedEnv(base, Compose(*transforms))
+
+
+def is_shared_control(cfg: Mapping) -> bool:
+    """The task is shared control (``task.reward.mode == "shared_control"``)."""
+    task = cfg.get("task", {}) or {}
+    return ((task.get("reward") or {}).get("mode") if isinstance(task, Mapping) else None) == "shared_control"
+
+
+def _make_shared_control(cfg: Mapping, seed: int | None, num_envs: int | None):
+    from .shared_control import make_shared_control_env, user_config
+
+    if user_config(cfg) is None:  # fail before any simulator is built
+        raise ValueError("shared control needs a simulated user: user=optimal|shaky|laggy|twitchy")
+    base = make_base_env(cfg, seed, num_envs)
+    try:
+        return make_shared_control_env(cfg, base, seed)
+    except BaseException:
+        base.close()
+        raise
 
 
 def make_batched_env(cfg: Mapping, num_envs: int, parallel: bool = False, seed: int | None = None):

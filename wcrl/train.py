@@ -45,14 +45,23 @@ FORMAT = 1
 def make_train_env(cfg: DictConfig, num_envs: int | None, seed: int):
     """The env of :func:`wcrl.envs.make_env` with episode statistics, then the algo's env transforms:
     ``algo.env_transforms`` is a list of Hydra ``_target_`` configs (e.g. DQN's
-    ``wcrl.envs.DiscreteActions``), instantiated afresh for each env; missing or null is empty."""
+    ``wcrl.envs.DiscreteActions``, the agreeability reward), instantiated afresh for each env;
+    missing or null is empty. Episode statistics (``episode_reward``, ``step_count``) come last."""
     from wcrl.envs import make_env
 
     env = make_env(cfg, seed=seed, num_envs=num_envs)
-    env.append_transform(Compose(RewardSum(in_keys=["reward"], out_keys=["episode_reward"]), StepCounter()))
     for t_cfg in OmegaConf.select(cfg, "algo.env_transforms", default=None) or []:
         env.append_transform(hydra.utils.instantiate(t_cfg))
+    # after the algo's transforms, so episode returns include reward terms they add (agreeability)
+    env.append_transform(Compose(RewardSum(in_keys=["reward"], out_keys=["episode_reward"]), StepCounter()))
     return env
+
+
+def seeded_transforms(env) -> list:
+    """The env's transforms that own a ``torch.Generator`` (simulated users: wcrl.envs.users)."""
+    from wcrl.envs.shared_control import _transforms
+
+    return [t for t in _transforms(env.transform) if isinstance(getattr(t, "generator", None), torch.Generator)]
 
 
 def evaluate_policy(env, policy, episodes: int, seed: int) -> dict[str, float]:
@@ -136,6 +145,7 @@ class Trainer:
             "optimizers": {k: o.state_dict() for k, o in self.optimizers.items()},
             "rng": rng_state(),
             "env_rng": [s.rng.bit_generator.state for s in self.env.base_env.sims],
+            "transform_rng": [t.generator.get_state() for t in seeded_transforms(self.env)],
             "history": self.history,
             "updater_counter": int(getattr(self.parts.target_updater, "counter", 0)),
             "algo": self.cfg.algo.name,
@@ -162,6 +172,8 @@ class Trainer:
         set_rng_state(ckpt["rng"])
         for sim, st in zip(self.env.base_env.sims, ckpt["env_rng"]):
             sim.rng.bit_generator.state = st
+        for t, st in zip(seeded_transforms(self.env), ckpt.get("transform_rng", [])):
+            t.generator.set_state(st)  # the simulated user's draws continue where they stopped
 
     def save(self, name: str = "last.pt") -> None:
         save_atomic(self.state(), self.ckpt_dir / name)

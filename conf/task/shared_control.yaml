@@ -1,6 +1,11 @@
 # Shared control (Sec. 4.4): reward Eq. 4.13-4.14 (constants not given in the thesis).
+# make_env builds (wcrl.envs.shared_control): WheelchairEnv -> AutonomousUser (user_model) -> the
+# user noise model (the `user` group) -> Risk (risk) -> UserPrior (prior) -> the 17-value
+# observation below. The simulated user: user=optimal (default)|shaky|laggy|twitchy (the `user`
+# group, placed at the top-level key `user`); user=none raises a clear error.
 defaults:
   - autonomous
+  - /user@_global_.user: optimal
   - _self_
 reward:
   mode: shared_control
@@ -10,3 +15,27 @@ reward:
   min_safety_range: 0.25
   l_v: 0.2
   crash_reward: -100.0
+# The simulated user's clean command (Sec. 4.2): the frozen autonomous SAC policy. A relative
+# checkpoint path is tried against the working directory, Hydra's original working directory and
+# the wcrl project root. deterministic: false = the stochastic policy (the thesis's user).
+user_model:
+  checkpoint: policies/sac_wst/policy.pt
+  deterministic: false
+# The user-intent prior (Eq. 4.1): N(user_action, scale^2) per dimension (scale: one value or
+# [s_v, s_w]); window: n fits the Gaussian to the last n commands instead (Sec. 4.2.2), null: fixed.
+prior:
+  scale: 0.3
+  window: null
+# State risk of the user's command (Sec. 4.3.3, Eq. 4.10-4.11): reverse = rear_side | zero | max
+# (wcrl/envs/risk.py); enabled: false writes risk = 0 (the no-risk ablation of Fig. 4.7).
+risk:
+  min_safety_range: ${task.reward.min_safety_range}
+  reverse: rear_side
+  enabled: true
+# The shared-control agent's 17 normalised values (Sec. 4.4): 11 sonars, v and w from odometry, the
+# user's (noisy) command, its risk. No IMU and no goal: the agent never sees the user's goal.
+observation:
+  - {key: sonar, low: 0.0, high: 3.0}
+  - {key: velocity, low: ['${neg:${robot.max_linear_speed}}', '${neg:${robot.max_angular_speed}}'], high: ['${robot.max_linear_speed}', '${robot.max_angular_speed}']}
+  - {key: user_action, low: -1.0, high: 1.0}
+  - {key: risk, low: 0.0, high: 1.0}

@@ -1,0 +1,12 @@
+# The showcase, the README's main command: python -m wcrl.showcase [user=laggy] [episodes=5]
+# A shipped shared-control model vs. the user alone on the combined WST scenario (wcrl/showcase.py).
+defaults:
+  - evaluate_shared
+  - _self_
+
+assist: policies/uc_sac_laggy/policy.pt   # relative to the project root, or any path
+user: laggy                               # the simulated user: optimal | shaky | laggy | twitchy
+episodes: 5
+hydra:
+  run:
+    dir: outputs/showcase/${now:%Y-%m-%d_%H-%M-%S}

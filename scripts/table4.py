@@ -1,0 +1,113 @@
+"""Regenerate Table 4.1, Table 4.2 and Fig. 4.7 from the shipped shared-control checkpoints.
+
+    python scripts/table4.py [--episodes 100] [--num-envs 4] [--out docs/results/ch4] [--force]
+                             [--only table4_1,table4_2,fig4_7] [--variants none,uc_sac_laggy]
+
+Every (variant, user) pair is one evaluation on the combined WST scenario
+(``wcrl.evaluate_shared``), cached as ``<out>/cells/<variant>__<user>.json`` (re-used by the
+tables that share it: the unassisted and the laggy rows; ``--force`` reruns). Variants are the
+``policies/manifest.yaml`` entries ``uc_sac_shaky``, ``uc_sac_laggy``, ``uc_sac_twitchy``,
+``sac_agreeability``, ``uc_sac_laggy_norisk`` plus ``none`` (the user drives alone). Writes
+``table4_1.md``, ``table4_2.md``, ``fig4_7.md`` / ``fig4_7.png`` (wcrl, with the thesis's numbers
+in brackets) and ``trajectories_laggy.png``: the laggy user unassisted and assisted on one map.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from wcrl.config import compose
+from wcrl.evaluate_shared import draw_trajectories, evaluate_user
+from wcrl.reproduce import load_manifest
+from wcrl.reproduce_shared import USERS, cell_path, plot_risk, table_4_1, table_4_2, table_risk
+
+ROOT = Path(__file__).resolve().parents[1]
+TABLES = {
+    "table4_1": {"none": "none", "shaky": "uc_sac_shaky", "laggy": "uc_sac_laggy", "twitchy": "uc_sac_twitchy"},
+    "table4_2": {"no assistance": "none", "original SAC + agreeability": "sac_agreeability",
+                 "user-compliant SAC": "uc_sac_laggy"},
+    "fig4_7": {"risk-aware": "uc_sac_laggy", "no risk": "uc_sac_laggy_norisk"},
+}
+
+
+def run_cell(variant: str, user: str, checkpoint: str, args, cells: Path) -> dict:
+    path = cell_path(cells, variant, user)
+    if path.exists() and not args.force:
+        return json.loads(path.read_text())
+    cfg = compose("evaluate_shared", [f"assist={checkpoint}", f"eval.episodes={args.episodes}",
+                                      f"eval.num_envs={args.num_envs}", f"seed={args.seed}", "eval.draw_episodes=1"])
+    summary, rows = evaluate_user(cfg, user)
+    summary["assist"] = variant
+    out = {"summary": summary, "checkpoint": checkpoint, "episodes": [
+        {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()} for r in rows]}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(out))
+    print(f"{variant:22s} {user:8s} SR {summary['success_rate']:.3f} CR {summary['crash_rate']:.3f} "
+          f"ESR {summary['step_ratio']:.3f} clearance {summary['clearance_m']:.3f} psi {summary['agreeability']:.3f}",
+          flush=True)
+    return out
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--episodes", type=int, default=100)
+    ap.add_argument("--num-envs", type=int, default=4)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", default=str(ROOT / "docs" / "results" / "ch4"))
+    ap.add_argument("--only", default=",".join(TABLES))
+    ap.add_argument("--force", action="store_true")
+    ap.add_argument("--variants", default=None, help="comma-separated: evaluate only these variants' cells, write no table")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    cells = out / "cells"
+    manifest = load_manifest(ROOT / "policies" / "manifest.yaml")
+    wanted = [t.strip() for t in args.only.split(",") if t.strip()]
+    for t in wanted:
+        if t not in TABLES:
+            raise SystemExit(f"unknown table {t!r}; expected {sorted(TABLES)}")
+    variants = list(dict.fromkeys(v for t in wanted for v in TABLES[t].values()))
+    if args.variants:
+        variants, wanted = [v.strip() for v in args.variants.split(",") if v.strip()], []
+    missing = [v for v in variants if v != "none" and v not in manifest]
+    if missing:
+        raise SystemExit(f"policies/manifest.yaml has no entry for {missing}")
+    for v in variants:
+        ckpt = "none" if v == "none" else str(ROOT / manifest[v])
+        for u in USERS:
+            run_cell(v, u, ckpt, args, cells)
+    texts = {}
+    if "table4_1" in wanted:
+        texts["table4_1"] = table_4_1(cells, TABLES["table4_1"])
+    if "table4_2" in wanted:
+        texts["table4_2"] = table_4_2(cells, TABLES["table4_2"])
+    if "fig4_7" in wanted:
+        texts["fig4_7"] = table_risk(cells, TABLES["fig4_7"]["risk-aware"], TABLES["fig4_7"]["no risk"])
+        plot_risk(cells, TABLES["fig4_7"]["risk-aware"], TABLES["fig4_7"]["no risk"], out / "fig4_7.png")
+    header = (f"{args.episodes} episodes per cell on the combined WST scenario (11 goals), seed {args.seed}; "
+              "wcrl's numbers, the thesis's in brackets.\n\n")
+    for name, text in texts.items():
+        (out / f"{name}.md").write_text(header + text)
+        print(f"## {name}\n{text}")
+    if not wanted:
+        return texts
+    # the laggy user, unassisted and assisted, on one map
+    assisted = TABLES["table4_2"]["user-compliant SAC"]
+    rows = []
+    for v in ("none", assisted):
+        p = cell_path(cells, v, "laggy")
+        if p.exists():
+            ep = json.loads(p.read_text())["episodes"][0]
+            ep["xy"], ep["crash_xy"] = np.asarray(ep["xy"]).reshape(-1, 2), np.asarray(ep["crash_xy"]).reshape(-1, 2)
+            ep["assist"] = "unassisted" if v == "none" else v
+            rows.append(ep)
+    if rows:
+        draw_trajectories(compose("evaluate_shared"), rows, out / "trajectories_laggy.png",
+                          "laggy user on the combined WST scenario: unassisted vs assisted")
+    return texts
+
+
+if __name__ == "__main__":
+    main()

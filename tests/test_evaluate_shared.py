@@ -1,0 +1,64 @@
+"""Shared-control evaluation (wcrl.evaluate_shared) and the Chapter 4 table builders."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from wcrl.config import compose
+from wcrl.evaluate_shared import _fresh, _row, evaluate_user, summarise, user_config
+from wcrl.reproduce_shared import TABLE_4_1, cell_path, table_4_1, table_4_2, table_risk
+
+
+def _rows():
+    a = _fresh() | {"steps": 10, "psi": 5.0, "clear": 10 * 0.5, "reward": 3.0}
+    b = _fresh() | {"steps": 30, "psi": 30.0, "clear": 30 * 0.1, "reward": -1.0}
+    return [_row(0, a, 11, 11, False, 100, 0.05), _row(1, b, 3, 11, True, 100, 0.05)]
+
+
+def test_summary_metrics_by_hand():
+    s = summarise(_rows(), "uc_sac", "laggy")
+    assert s["success_rate"] == pytest.approx((1.0 + 3 / 11) / 2)
+    assert s["crash_rate"] == 0.5
+    assert s["step_ratio"] == pytest.approx((0.1 + 0.3) / 2)
+    assert s["clearance_m"] == pytest.approx((10 * 0.5 + 30 * 0.1) / 40)  # per step, over all steps
+    assert s["agreeability"] == pytest.approx(35 / 40)
+    assert s["time_s"] == pytest.approx(0.5)  # only the episode that reached every goal
+    assert s["full_success"] == 0.5
+
+
+def test_unknown_user_is_a_clear_error():
+    with pytest.raises(ValueError, match="unknown simulated user 'clumsy'"):
+        user_config("clumsy")
+    assert user_config("laggy").p == 0.55
+
+
+def test_tables_from_cells(tmp_path):
+    cells = tmp_path / "cells"
+    cells.mkdir()
+    s = summarise(_rows(), "none", "laggy")
+    cell_path(cells, "none", "laggy").write_text(json.dumps({"summary": s}))
+    t1 = table_4_1(cells, {"none": "none", "laggy": "uc_sac_laggy"})
+    none_row = next(line for line in t1.splitlines() if line.startswith("| none"))
+    assert f"{s['success_rate']:.2f} ({TABLE_4_1['none'][2]:.2f})" in none_row
+    assert "not run (0.93)" in none_row  # optimal was not evaluated
+    t2 = table_4_2(cells, {"no assistance": "none"})
+    assert f"{s['success_rate']:.2f} / {s['crash_rate']:.2f} / {s['step_ratio']:.2f} (0.23 / 1.00 / 0.24)" in t2
+    assert "| laggy | risk-aware |" in table_risk(cells, "none", "other")
+
+
+def test_unassisted_episodes_end_to_end():
+    cfg = compose("evaluate_shared", ["assist=none", "eval.episodes=3", "eval.num_envs=2", "eval.max_steps=40",
+                                      "eval.draw_episodes=1"])
+    summary, rows = evaluate_user(cfg, "laggy")
+    assert len(rows) == 3 and summary["episodes"] == 3
+    assert summary["agreeability"] == pytest.approx(1.0)  # the user's command is what is executed
+    assert all(r["n_goals"] == 11 for r in rows)  # the combined scenario
+    assert all(r["steps"] <= 40 for r in rows) and 0.0 <= summary["success_rate"] <= 1.0
+    assert rows[0]["xy"].shape[1] == 2 and len(rows[0]["xy"]) == rows[0]["steps"]
+    assert math.isfinite(summary["clearance_m"]) and summary["clearance_m"] > 0
+    again, _ = evaluate_user(cfg, "laggy")
+    assert json.dumps(again) == json.dumps(summary)  # same seed, same episodes (NaN-safe comparison)
+    assert np.isfinite(summary["reward"])

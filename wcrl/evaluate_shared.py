@@ -1,0 +1,251 @@
+"""Evaluate shared control (Sec. 4.5): an assistive model, or none, with every simulated user.
+
+    python -m wcrl.evaluate_shared assist=policies/uc_sac_laggy/policy.pt            # assisted
+    python -m wcrl.evaluate_shared assist=none                                      # the user alone
+    python -m wcrl.evaluate_shared assist=... 'users=[laggy]' eval.episodes=100 world=wst_train
+
+The evaluation scenario is the combined WST run (all 11 subgoals, ``eval.scenario=combined``),
+started at the scenario start with a small jitter, with the autonomous policy as the user's intent
+(``task.user_model``) corrupted by each user model of ``users`` (``conf/user/<name>.yaml``). With
+``assist=<checkpoint>`` the assistive agent's action is executed (the env is rebuilt from the
+configuration stored in the checkpoint, so its observation is assembled as in training); with
+``assist=none`` the noisy user command itself is executed (Table 4.1 row "none", Table 4.2 "no
+assistance").
+
+Metrics per user (Sec. 4.5, Tables 4.1-4.2, Fig. 4.7), over ``eval.episodes`` episodes:
+
+* ``success_rate``: reached subgoals / all subgoals, mean over episodes (the thesis's SR);
+* ``crash_rate``: episodes that end in a crash or overturn (CR);
+* ``step_ratio``: steps before the episode ends / max steps (ESR);
+* ``clearance_m``: the minimum obstacle distance of each step (the ``clearance`` key), averaged
+  over the steps of all episodes;
+* ``time_s``: completion time of the episodes that reach every subgoal (NaN when none does) and
+  ``episode_time_s``: mean episode duration;
+* ``agreeability``: action similarity with the user, psi = exp(-k ||a_h - a||) (Eq. 4.15) with
+  ``eval.agreeability_k``, averaged over steps (1 for the unassisted user);
+* ``reward``: the shared-control reward (Eq. 4.13-4.14) per episode.
+
+Episodes run ``eval.num_envs`` chairs at a time (one natively batched env with partial resets);
+episode ``i`` is the ``i``-th episode to finish, so the set of episodes is fixed by the seed.
+Outputs: ``shared_eval.{csv,md,json}``, ``shared_episodes.csv`` and ``trajectories.png``.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+from typing import Iterable
+
+import hydra
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from .checkpoint import load_checkpoint
+from .config import CONFIG_PATH, register_resolvers
+
+register_resolvers()
+
+USERS = ("optimal", "shaky", "laggy", "twitchy")
+COLUMNS = ["assist", "user", "episodes", "success_rate", "crash_rate", "step_ratio", "steps", "clearance_m", "time_s",
+           "episode_time_s", "agreeability", "reward", "full_success"]
+
+
+def user_config(name: str) -> DictConfig:
+    """``conf/user/<name>.yaml`` (a simulated user model) as a DictConfig."""
+    import wcrl.conf
+
+    path = Path(wcrl.conf.__file__).parent / "user" / f"{name}.yaml"
+    if name == "none" or not path.exists():
+        known = sorted(p.stem for p in path.parent.glob("*.yaml") if p.stem != "none")
+        raise ValueError(f"unknown simulated user {name!r}; expected one of {known}")
+    return OmegaConf.load(path)
+
+
+def _eval_task(cfg: DictConfig, e: DictConfig) -> None:
+    t = cfg.task.task
+    t.reset_mode = "eval"
+    t.scenario = str(e.scenario)
+    t.eval_start_jitter = float(e.start_jitter)
+    t.eval_yaw_jitter_deg = float(e.yaw_jitter_deg)
+    if e.get("max_steps"):
+        t.max_steps = int(e.max_steps)
+
+
+def build(cfg: DictConfig, user, num_envs: int, seed: int):
+    """(env, policy, name) for ``cfg.assist`` (a checkpoint or "none") with the simulated ``user``
+    (a name of ``conf/user/`` or a user config: Hydra ``_target_`` and its arguments)."""
+    user = user_config(user) if isinstance(user, str) else user
+    from wcrl.envs import user_passthrough_policy
+
+    e = cfg.eval
+    if str(cfg.assist).lower() in ("none", "null", ""):
+        from wcrl.envs import make_env
+
+        pcfg = OmegaConf.create(OmegaConf.to_container(cfg, resolve=False))
+        OmegaConf.set_struct(pcfg, False)
+        pcfg.user = user
+        _eval_task(pcfg, e)
+        env = make_env(pcfg, seed=seed, num_envs=num_envs)
+        return env, user_passthrough_policy(), "none"
+    from .train import make_train_env
+
+    ckpt = load_checkpoint(cfg.assist)
+    pcfg = OmegaConf.create(ckpt["config"])
+    OmegaConf.set_struct(pcfg, False)
+    if OmegaConf.select(pcfg, "task.reward.mode") != "shared_control":
+        raise ValueError(f"{cfg.assist}: not a shared-control model (its task is {OmegaConf.select(pcfg, 'task.reward.mode')!r})")
+    pcfg.world = cfg.world
+    pcfg.user = user
+    if OmegaConf.select(cfg, "task.user_model") is not None:  # the evaluated user's intent model
+        pcfg.task.user_model = cfg.task.user_model
+    pcfg.randomization = cfg.randomization
+    _eval_task(pcfg, e)
+    env = make_train_env(pcfg, num_envs, seed)
+    builder = hydra.utils.get_method(pcfg.algo.builder)
+    parts = builder(pcfg.algo, env)
+    parts.loss.load_state_dict(ckpt["loss"])
+    parts.eval_policy.eval()
+    return env, parts.eval_policy, str(pcfg.algo.name)
+
+
+def run_episodes(env, policy, episodes: int, deterministic: bool, k: float, keep_xy: int = 1) -> list[dict]:
+    """``episodes`` episodes over the env's chairs (batched, partial resets); one row per episode."""
+    base = env.base_env
+    n = base.num_envs
+    max_steps = base.task.max_steps
+    dt = base.sim.physics.control_period
+    acc = [_fresh() for _ in range(n)]
+    rows: list[dict] = []
+    etype = ExplorationType.DETERMINISTIC if deterministic else ExplorationType.RANDOM
+    with set_exploration_type(etype), torch.no_grad():
+        td = env.reset()
+        while len(rows) < episodes:
+            td = policy(td)
+            td, root = env.step_and_maybe_reset(td)
+            nxt = td["next"]
+            a = td["action"].reshape(n, -1)
+            ah = td["user_action"].reshape(n, -1)
+            psi = torch.exp(-k * (ah - a).norm(dim=-1)).tolist()
+            clear = nxt["clearance"].reshape(n).tolist()
+            rew = nxt["reward"].reshape(n).tolist()
+            xy = nxt["true_pose"].reshape(n, 3)[:, :2].numpy()
+            crash = nxt["crash"].reshape(n).tolist()
+            sub = nxt["subgoal_index"].reshape(n).tolist()
+            done = nxt["done"].reshape(n).tolist()
+            for i in range(n):
+                s = acc[i]
+                s["steps"] += 1
+                s["psi"] += psi[i]
+                s["clear"] += clear[i]
+                s["reward"] += rew[i]
+                if len(rows) < keep_xy:
+                    s["xy"].append(xy[i].copy())
+                    if crash[i]:
+                        s["crash_xy"].append(xy[i].copy())
+                if done[i]:
+                    n_goals = len(base.tasks[i].subgoals)
+                    if len(rows) < episodes:
+                        rows.append(_row(len(rows), s, int(sub[i]), n_goals, bool(crash[i]), max_steps, dt))
+                    acc[i] = _fresh()
+            td = root
+    return rows
+
+
+def _fresh() -> dict:
+    return {"steps": 0, "psi": 0.0, "clear": 0.0, "reward": 0.0, "xy": [], "crash_xy": []}
+
+
+def _row(ep: int, s: dict, reached: int, n_goals: int, crashed: bool, max_steps: int, dt: float) -> dict:
+    steps = s["steps"]
+    return {
+        "episode": ep, "goals_reached": reached, "n_goals": n_goals, "success_rate": reached / n_goals,
+        "full_success": reached >= n_goals and not crashed, "crash": crashed, "steps": steps,
+        "step_ratio": steps / max_steps, "time_s": steps * dt, "clearance_m": s["clear"] / steps,
+        "agreeability": s["psi"] / steps, "reward": s["reward"],
+        "xy": np.asarray(s["xy"]).reshape(-1, 2), "crash_xy": np.asarray(s["crash_xy"]).reshape(-1, 2),
+    }
+
+
+def summarise(rows: list[dict], assist: str, user: str) -> dict:
+    ok = [r["time_s"] for r in rows if r["full_success"]]
+    mean = lambda key: float(np.mean([float(r[key]) for r in rows]))  # noqa: E731
+    return {
+        "assist": assist, "user": user, "episodes": len(rows), "success_rate": mean("success_rate"),
+        "crash_rate": mean("crash"), "step_ratio": mean("step_ratio"), "steps": mean("steps"),
+        "clearance_m": float(sum(r["clearance_m"] * r["steps"] for r in rows) / sum(r["steps"] for r in rows)),
+        "time_s": float(np.mean(ok)) if ok else float("nan"), "episode_time_s": mean("time_s"),
+        "agreeability": float(sum(r["agreeability"] * r["steps"] for r in rows) / sum(r["steps"] for r in rows)),
+        "reward": mean("reward"), "full_success": mean("full_success"),
+    }
+
+
+def markdown(summary: Iterable[dict]) -> str:
+    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    for r in summary:
+        lines.append("| " + " | ".join(f"{r[c]:.3f}" if isinstance(r[c], float) else str(r[c]) for c in COLUMNS) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def evaluate_user(cfg: DictConfig, user, label: str | None = None) -> tuple[dict, list[dict]]:
+    """Summary and episode rows of ``cfg.assist`` with one simulated user (a name or a config)."""
+    e = cfg.eval
+    label = label or (user if isinstance(user, str) else str(user.get("name", "user")))
+    env, policy, name = build(cfg, user, int(e.num_envs), int(cfg.seed))
+    try:
+        rows = run_episodes(env, policy, int(e.episodes), bool(e.deterministic), float(e.agreeability_k),
+                            keep_xy=int(e.draw_episodes))
+    finally:
+        env.close()
+    for r in rows:
+        r["user"], r["assist"] = label, name
+    return summarise(rows, name, label), rows
+
+
+def evaluate(cfg: DictConfig, out_dir: Path) -> list[dict]:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    users = [str(u) for u in cfg.users]
+    summary, episodes = [], []
+    for user in users:
+        s, rows = evaluate_user(cfg, user)
+        summary.append(s)
+        episodes += rows
+        print(" ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in s.items()), flush=True)
+    with open(out_dir / "shared_eval.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=COLUMNS)
+        w.writeheader()
+        w.writerows(summary)
+    cols = [c for c in episodes[0] if c not in ("xy", "crash_xy")]
+    with open(out_dir / "shared_episodes.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=cols)
+        w.writeheader()
+        w.writerows([{c: r[c] for c in cols} for r in episodes])
+    (out_dir / "shared_eval.md").write_text(markdown(summary))
+    (out_dir / "shared_eval.json").write_text(json.dumps({"summary": summary, "assist": str(cfg.assist)}, indent=2))
+    draw_trajectories(cfg, [r for r in episodes if len(r["xy"])], out_dir / "trajectories.png",
+                      f"{summary[0]['assist']} on {cfg.world.name} ({cfg.eval.scenario})")
+    print(f"wrote {out_dir / 'shared_eval.md'}")
+    return summary
+
+
+def draw_trajectories(cfg: DictConfig, rows: list[dict], path: Path, title: str) -> None:
+    from .render import save_world_png
+    from .sim.world import load_world
+
+    world = load_world(cfg.world.get("file") or cfg.world.name)
+    trajs = [{"xy": r["xy"], "label": f"{r['assist']} / {r['user']} ({r['goals_reached']}/{r['n_goals']})",
+              "crashes": r["crash_xy"]} for r in rows]
+    save_world_png(world, path, trajectories=trajs, title=title)
+
+
+@hydra.main(config_path=CONFIG_PATH, config_name="evaluate_shared", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    from hydra.core.hydra_config import HydraConfig
+
+    evaluate(cfg, Path(HydraConfig.get().runtime.output_dir))
+
+
+if __name__ == "__main__":
+    main()
