@@ -1,10 +1,12 @@
 """TorchRL loss modules of wcrl (installed as ``wcrl.losses``).
 
 ``FastSACLoss`` (conf/algo/sac.yaml, the default; conf/algo/sac_torchrl.yaml keeps TorchRL's SACLoss) is TorchRL's ``SACLoss`` with a faster forward/backward
-(same math, same parameters and state_dict). The user-compliant SAC loss of Ch. 4 lands here with
-the shared-control issue; the autonomous agent otherwise uses TorchRL's own ``SACLoss`` and
-``DQNLoss`` unchanged.
+(same math, same parameters and state_dict). ``UserCompliantSACLoss`` (conf/algo/uc_sac.yaml) is the
+user-compliant SAC of Ch. 4 (Sec. 4.3, Algorithm 7): the entropy term replaced by the risk-discounted
+KL from the user prior, with a dual-ascent temperature; it runs on FastSACLoss's kernel where that
+applies. The autonomous agent otherwise uses TorchRL's own ``SACLoss`` and ``DQNLoss`` unchanged.
 """
 from .fast_sac import FastSACLoss
+from .user_compliant_sac import UserCompliantSACLoss
 
-__all__ = ["FastSACLoss"]
+__all__ = ["FastSACLoss", "UserCompliantSACLoss"]

@@ -50,6 +50,12 @@ an MLP (Linear layers, ReLU or Tanh between them) -> ``NormalParamExtractor`` wi
 softplus -> ``TanhNormal`` for the actor and an MLP over the concatenated in_keys for the critic.
 :meth:`FastSACLoss.fast_path_reason` says which applies.
 
+The kernel's regulariser is pluggable: alpha log pi (SAC) or, for :class:`~wcrl.losses.UserCompliantSACLoss`
+(a subclass, ``losses/user_compliant_sac.py``), alpha D' with D' the risk-discounted closed-form KL
+from the user prior (``_fast_prior`` supplies its inputs; the forward computes D' from loc/scale, the
+backward adds dD'/dloc, dD'/dscale to the actor's head gradients in place of the log-pi terms, and
+loss_alpha becomes the dual-ascent loss log_alpha (delta - D')). For SAC nothing changes.
+
 ``compile=True`` runs the forward kernel through ``torch.compile`` (inductor fuses its elementwise
 work; the backward stays eager: its per-critic row groups have data-dependent sizes). On the 2-core
 Xeon (AVX-512) this was developed on it did not pay: the time is in the fp32 matmuls, which inductor
@@ -65,6 +71,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import torch
@@ -126,6 +133,12 @@ def _mlp_plan(seq: nn.Module, names: dict) -> _MLP | None:
     if len(acts) > 1:
         return None
     return _MLP(tuple(ws), tuple(bs), acts.pop() if acts else "relu")
+
+
+def _shared_keys(actor: nn.Module, qvalue: nn.Module) -> tuple:
+    """((critic key, actor key), ...) of the parameters both networks hold (a shared trunk)."""
+    a_names = {id(p): tuple(n.split(".")) for n, p in actor.named_parameters()}
+    return tuple((tuple(n.split(".")), a_names[id(p)]) for n, p in qvalue.named_parameters() if id(p) in a_names)
 
 
 def _make_plan(loss: SACLoss, actor: nn.Module, qvalue: nn.Module) -> tuple[_Plan | None, str]:
@@ -270,8 +283,13 @@ def _q_input(plan: _Plan, parts: list, action: Tensor) -> Tensor:
 
 
 def _forward_kernel(plan: _Plan, lossfn: str, obs, nobs, q_cur, q_next, act, reward, not_term, eps, log_alpha,
-                    alpha, target_entropy, gamma, a_w, a_b, q_w, q_b, t_w, t_b):
-    """Losses and everything the backward needs (no autograd)."""
+                    alpha, target_entropy, gamma, a_w, a_b, q_w, q_b, t_w, t_b, prior=None):
+    """Losses and everything the backward needs (no autograd).
+
+    The regulariser that alpha weighs is log pi (SAC) when ``prior`` is None, else the risk-discounted
+    divergence D' to the user prior (user-compliant SAC, ``losses/user_compliant_sac.py``): ``prior`` =
+    (m_p, s_p, w, delta) with m_p, s_p the prior's pre-tanh mean and std and w = 1 - risk, all
+    [2B, n_act] in the rows of the actor batch [s'; s], and delta the target divergence."""
     B, na = obs.shape[0], plan.n_act
     # actor on [s'; s]
     xa = torch.cat([nobs, obs], 0)
@@ -300,7 +318,18 @@ def _forward_kernel(plan: _Plan, lossfn: str, obs, nobs, q_cur, q_next, act, rew
     else:
         half, action = None, th
     a_next, a_pi = action[:B], action[B:]
-    logp_next, logp_pi = logp[:B], logp[B:]
+    logp_pi = logp[B:]
+    if prior is None:  # SAC: alpha log pi
+        reg, kl_g = logp, (None, None)
+    else:  # D' = sum_k w_k KL(N(m_p, s_p) || N(loc, scale))_k, and dD'/dloc, dD'/dscale of the s rows
+        m_p, s_p, w, _ = prior
+        d = loc - m_p
+        iv = scale.reciprocal().square_()  # 1 / scale^2
+        q2 = (s_p * s_p).add_(d * d)  # s_p^2 + (m_p - loc)^2
+        reg = (((scale / s_p).log_().add_((q2 * iv).mul_(0.5)).sub_(0.5)).mul_(w)).sum(-1)
+        ws, iv_s = w[B:], iv[B:]
+        kl_g = (ws * iv_s * d[B:], (ws / scale[B:]).mul_((q2[B:] * iv_s).neg_().add_(1.0)))
+    reg_next, reg_pi = reg[:B], reg[B:]
     # critics: online on [(s, a); (s, a~)], target on (s', a')
     xq = torch.cat([_q_input(plan, q_cur, act), _q_input(plan, q_cur, a_pi)], 0)
     xt = _q_input(plan, q_next, a_next)
@@ -308,7 +337,7 @@ def _forward_kernel(plan: _Plan, lossfn: str, obs, nobs, q_cur, q_next, act, rew
     t_out = _ens_fwd(xt, t_w, t_b, plan.critic.act)[-1].squeeze(-1)  # [K, B]
     qall = q_outs[-1].squeeze(-1)  # [K, 2B]
     q_data, q_pi = qall[:, :B], qall[:, B:]
-    next_value = (t_out - alpha * logp_next).min(0)[0]
+    next_value = (t_out - alpha * reg_next).min(0)[0]
     target = reward + gamma * not_term * next_value  # TD(0), as TorchRL's td0_return_estimate
     diff = q_data - target
     if lossfn == "l2":
@@ -319,12 +348,17 @@ def _forward_kernel(plan: _Plan, lossfn: str, obs, nobs, q_cur, q_next, act, rew
         dist = torch.nn.functional.smooth_l1_loss(q_data, target.expand_as(q_data), reduction="none")
     loss_q = dist.sum(0).mean()
     min_q_pi, k_pi = q_pi.min(0)
-    loss_actor = (alpha * logp_pi - min_q_pi).mean()
-    loss_alpha = (-log_alpha * (logp_pi + target_entropy)).mean()
+    loss_actor = (alpha * reg_pi - min_q_pi).mean()
+    if prior is None:
+        loss_alpha = (-log_alpha * (logp_pi + target_entropy)).mean()
+        kl = None
+    else:  # dual ascent on the constraint D' <= delta: log_alpha grows while D' > delta
+        loss_alpha = (log_alpha * (prior[3] - reg_pi)).mean()
+        kl = reg_pi.mean()
     entropy = -logp_pi.mean()
     td_error = diff.abs().max(0)[0]
-    saved = (xa, xq, eps, u, sp, scale, pre, th, diff, k_pi, logp_pi, half, a_outs, q_outs)
-    return (loss_actor, loss_q, loss_alpha, entropy, td_error), saved
+    saved = (xa, xq, eps, u, sp, scale, pre, th, diff, k_pi, reg_pi, half, *kl_g, a_outs, q_outs)
+    return (loss_actor, loss_q, loss_alpha, entropy, td_error, kl), saved
 
 
 def _critic_grads(plan: _Plan, lossfn: str, g_q: Tensor, diff: Tensor, xq: Tensor, q_outs, q_w, q_b) -> list:
@@ -354,8 +388,9 @@ def _critic_grads(plan: _Plan, lossfn: str, g_q: Tensor, diff: Tensor, xq: Tenso
 
 
 def _actor_grads(plan: _Plan, g_actor: Tensor, alpha: Tensor, k_pi: Tensor, xa, xq, eps, u, sp, scale, pre, th, half,
-                 a_outs, q_outs, a_w, a_b, q_w, act_col: int) -> list:
-    """d loss_actor / d theta_pi: through a~ into the (detached) critics, and through log pi."""
+                 a_outs, q_outs, a_w, a_b, q_w, act_col: int, kl_g=(None, None)) -> list:
+    """d loss_actor / d theta_pi: through a~ into the (detached) critics, and through the regulariser:
+    log pi (SAC) or, given ``kl_g`` = (dD'/dloc, dD'/dscale) of the s rows, the divergence D'."""
     K, nl, B, na, act_q = q_w[0].shape[0], len(q_w), k_pi.shape[0], plan.n_act, plan.critic.act
     coef = g_actor / B
     # d(-min_k Q_k(s, a~)) / d a~: through the minimising critic of each sample only (the others contribute 0)
@@ -374,14 +409,19 @@ def _actor_grads(plan: _Plan, g_actor: Tensor, alpha: Tensor, k_pi: Tensor, xa, 
         g_a = g_a * half
     sl = slice(B, 2 * B)  # the s rows of the actor batch [s'; s]
     th, pre, eps, scale, u, sp = th[sl], pre[sl], eps[sl], scale[sl], u[sl], sp[sl]
-    g_lp = coef * alpha  # d loss_actor / d log pi, per sample
-    # log pi = sum(-eps^2 / 2 - log scale - log sqrt(2 pi)) - sum(2 (log 2 - pre - softplus(-2 pre)))
+    g_lp = coef * alpha  # d loss_actor / d log pi (or d D'), per sample
     g_pre = g_a * (1 - th * th)  # SafeTanh backward
-    g_pre += g_lp * (2.0 - _aten.softplus_backward(torch.full_like(pre, 4.0), -2.0 * pre, 1.0, 20.0))
-    g_scale = (g_pre * eps).sub_(g_lp / scale)  # pre = loc + eps * scale
+    if kl_g[0] is None:
+        # log pi = sum(-eps^2 / 2 - log scale - log sqrt(2 pi)) - sum(2 (log 2 - pre - softplus(-2 pre)))
+        g_pre += g_lp * (2.0 - _aten.softplus_backward(torch.full_like(pre, 4.0), -2.0 * pre, 1.0, 20.0))
+        g_scale = (g_pre * eps).sub_(g_lp / scale)  # pre = loc + eps * scale
+        g_loc = g_pre
+    else:  # D' depends on (loc, scale) directly, not on the sample: no log-pi / tanh-jacobian term
+        g_scale = (g_pre * eps).add_(g_lp * kl_g[1])
+        g_loc = g_pre.add_(g_lp * kl_g[0])
     g_scale.masked_fill_(sp < plan.scale_lb, 0.0)  # clamp_min backward
     g_raw = _aten.softplus_backward(g_scale, u, 1.0, 20.0)
-    return _mlp_bwd(torch.cat([g_pre, g_raw], -1), xa[sl], [o[sl] for o in a_outs], a_w, a_b, plan.actor.act)
+    return _mlp_bwd(torch.cat([g_loc, g_raw], -1), xa[sl], [o[sl] for o in a_outs], a_w, a_b, plan.actor.act)
 
 
 class _FastSACFn(torch.autograd.Function):
@@ -393,39 +433,42 @@ class _FastSACFn(torch.autograd.Function):
         na, nq = 2 * len(plan.actor.weights), 2 * len(plan.critic.weights)
         a_p, q_p = params[:na], params[na:]
         t_p = loss._fast_target_params()
-        obs, nobs, q_cur, q_next, act, reward, not_term, eps, alpha, act_col = data
+        obs, nobs, q_cur, q_next, act, reward, not_term, eps, alpha, act_col, prior = data
         te, gamma = loss.target_entropy, loss.value_estimator.gamma
         outs, saved = loss._fwd(plan, loss.loss_function, obs, nobs, q_cur, q_next, act, reward, not_term, eps,
                                 log_alpha.detach(), alpha, te, gamma, a_p[0::2], a_p[1::2], q_p[0::2], q_p[1::2],
-                                t_p[0::2], t_p[1::2])
-        xa, xq, eps, u, sp, scale, pre, th, diff, k_pi, logp_pi, half, a_outs, q_outs = saved
-        ctx.save_for_backward(xa, xq, eps, u, sp, scale, pre, th, diff, k_pi, logp_pi, half, *a_outs, *q_outs,
-                              *a_p, *q_p)
+                                t_p[0::2], t_p[1::2], prior)
+        *tensors, a_outs, q_outs = saved  # xa, xq, eps, u, sp, scale, pre, th, diff, k_pi, reg_pi, half, kl_g
+        ctx.save_for_backward(*tensors, *a_outs, *q_outs, *a_p, *q_p)
         ctx.set_materialize_grads(False)
-        ctx.mark_non_differentiable(outs[3], outs[4])
+        ctx.mark_non_differentiable(*(o for o in outs[3:] if o is not None))
         ctx.plan, ctx.lossfn, ctx.alpha, ctx.te, ctx.act_col = plan, loss.loss_function, alpha, te, act_col
+        ctx.delta = None if prior is None else prior[3]
         return outs
 
     @staticmethod
     @once_differentiable
-    def backward(ctx, g_actor, g_q, g_alpha, _g_entropy, _g_td):
+    def backward(ctx, g_actor, g_q, g_alpha, _g_entropy, _g_td, _g_kl):
         plan = ctx.plan
-        la, lq = len(plan.actor.weights), len(plan.critic.weights)
+        la, lq, n0 = len(plan.actor.weights), len(plan.critic.weights), 14
         saved = ctx.saved_tensors
-        xa, xq, eps, u, sp, scale, pre, th, diff, k_pi, logp_pi, half = saved[:12]
-        a_outs, q_outs = saved[12:12 + la], saved[12 + la:12 + la + lq]
-        a_p, q_p = saved[12 + la + lq:12 + la + lq + 2 * la], saved[12 + la + lq + 2 * la:]
+        xa, xq, eps, u, sp, scale, pre, th, diff, k_pi, reg_pi, half, kl_gloc, kl_gscale = saved[:n0]
+        a_outs, q_outs = saved[n0:n0 + la], saved[n0 + la:n0 + la + lq]
+        a_p, q_p = saved[n0 + la + lq:n0 + la + lq + 2 * la], saved[n0 + la + lq + 2 * la:]
         need = ctx.needs_input_grad
         a_grads = [None] * (2 * la)
         if g_actor is not None and any(need[3:3 + 2 * la]):
             a_grads = _actor_grads(plan, g_actor, ctx.alpha, k_pi, xa, xq, eps, u, sp, scale, pre, th, half, a_outs,
-                                   q_outs, a_p[0::2], a_p[1::2], q_p[0::2], ctx.act_col)
+                                   q_outs, a_p[0::2], a_p[1::2], q_p[0::2], ctx.act_col, (kl_gloc, kl_gscale))
         q_grads = [None] * (2 * lq)
         if g_q is not None and any(need[3 + 2 * la:]):
             q_grads = _critic_grads(plan, ctx.lossfn, g_q, diff, xq, q_outs, q_p[0::2], q_p[1::2])
         g_log_alpha = None
         if g_alpha is not None and need[2]:
-            g_log_alpha = -(logp_pi + ctx.te).mean() * g_alpha
+            if ctx.delta is None:  # reg_pi = log pi(a~|s)
+                g_log_alpha = -(reg_pi + ctx.te).mean() * g_alpha
+            else:  # reg_pi = D'(s)
+                g_log_alpha = (ctx.delta - reg_pi).mean() * g_alpha
         return (None, None, g_log_alpha, *a_grads, *q_grads)
 
 
@@ -435,12 +478,30 @@ class FastSACLoss(SACLoss):
 
     Same arguments as SACLoss, plus ``compile``: run the forward kernel through ``torch.compile``
     (off by default: it did not pay on the CPU this was measured on, and the first update compiles).
+
+    Networks sharing parameters (``wcrl.models.sac_actor_critic(shared_features=...)``, Fig. 4.4: a
+    feature trunk used by the actor and the critic) take the SACLoss path and are kept shared: the
+    loss is built with ``separate_losses=True`` (forced), so, as TorchRL does it, the critics' copies
+    of the shared tensors are detached views of the actor's parameters. The shared trunk is thus
+    trained by ``loss_actor`` only (the critic heads by ``loss_qvalue`` on the trunk's features; as
+    Stable-Baselines3 does with ``share_features_extractor=True``), it is optimised in the
+    ``actor_network_params`` group, and the target critics hold a soft-updated copy of it. (Without
+    ``separate_losses`` SACLoss would silently give each critic its own re-initialised trunk.)
+    SACLoss's own ``load_state_dict`` cannot load into those views and ``.to()`` breaks them: this
+    class loads the actor's values and re-links the views (:meth:`_relink_shared`).
     """
 
+    _FALLBACK = "SACLoss.forward"  # what the warning names when the fast path does not apply
+
     def __init__(self, actor_network, qvalue_network, value_network=None, *, compile: bool = False, **kwargs):
+        self.__dict__["_shared"] = shared = _shared_keys(actor_network, qvalue_network)
+        if shared:
+            kwargs["separate_losses"] = True
         super().__init__(actor_network, qvalue_network, value_network, **kwargs)
         if value_network is not None:
             plan, why = None, "a value network (SAC v1)"
+        elif shared:
+            plan, why = None, "actor and critic share parameters"
         else:
             plan, why = _make_plan(self, actor_network, qvalue_network)
         self._plan, self._why_not = plan, why
@@ -468,12 +529,27 @@ class FastSACLoss(SACLoss):
                                        for k in pair)
         return self._target_cache
 
+    def _relink_shared(self) -> None:
+        """Make the critics' entries of the shared parameters views of the actor's again."""
+        for q_key, a_key in self._shared:
+            p = self.actor_network_params.get(a_key)
+            self.qvalue_network_params.get(q_key).data = p.data.expand(self.num_qvalue_nets, *p.shape)
+
     def _apply(self, fn, *args, **kwargs):
         self._param_cache = self._target_cache = None
-        return super()._apply(fn, *args, **kwargs)
+        out = super()._apply(fn, *args, **kwargs)
+        self._relink_shared()
+        return out
 
-    def load_state_dict(self, *args, **kwargs):
-        out = super().load_state_dict(*args, **kwargs)
+    def load_state_dict(self, state_dict, *args, **kwargs):
+        if self._shared:  # the critics' views of shared parameters come from the actor's entries
+            skip = {"qvalue_network_params." + ".".join(q) for q, _ in self._shared}
+            meta = getattr(state_dict, "_metadata", None)
+            state_dict = OrderedDict((k, v) for k, v in state_dict.items() if k not in skip)
+            if meta is not None:
+                state_dict._metadata = meta
+        out = super().load_state_dict(state_dict, *args, **kwargs)
+        self._relink_shared()
         self._param_cache = self._target_cache = None
         return out
 
@@ -513,9 +589,19 @@ class FastSACLoss(SACLoss):
         why = self.fast_path_reason(tensordict)
         if why is not None:
             if not self._warned:
-                warnings.warn(f"FastSACLoss: falling back to SACLoss.forward ({why})", stacklevel=2)
+                warnings.warn(f"{type(self).__name__}: falling back to {self._FALLBACK} ({why})", stacklevel=2)
                 self._warned = True
-            return super().forward(tensordict)
+            return self._fallback_forward(tensordict)
+        return self._fast_forward(tensordict)
+
+    def _fallback_forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        return SACLoss.forward(self, tensordict)
+
+    def _fast_prior(self, tensordict: TensorDictBase, n: int):
+        """The regulariser's inputs for the kernel: None = SAC's alpha log pi (see ``_forward_kernel``)."""
+        return None
+
+    def _fast_forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         plan, keys = self._plan, self.tensor_keys
         nxt = tensordict.get("next")
         obs, nobs = tensordict.get(plan.obs_key), nxt.get(plan.obs_key)
@@ -534,9 +620,13 @@ class FastSACLoss(SACLoss):
         eps = torch.cat([torch.empty(B, plan.n_act, dtype=dtype, device=device).normal_(),
                          torch.empty(B, plan.n_act, dtype=dtype, device=device).normal_()], 0)
         alpha = self._alpha
-        data = (obs, nobs, q_cur, q_next, act, reward, not_term, eps, alpha, act_col)
-        loss_actor, loss_q, loss_alpha, entropy, td_error = _FastSACFn.apply(self, data, self.log_alpha,
-                                                                            *self._fast_params())
+        prior = self._fast_prior(tensordict, B)
+        data = (obs, nobs, q_cur, q_next, act, reward, not_term, eps, alpha, act_col, prior)
+        loss_actor, loss_q, loss_alpha, entropy, td_error, kl = _FastSACFn.apply(self, data, self.log_alpha,
+                                                                                *self._fast_params())
         tensordict.set(keys.priority, td_error)
-        return TensorDict({"loss_actor": loss_actor, "loss_qvalue": loss_q, "loss_alpha": loss_alpha,
-                           "alpha": alpha, "entropy": entropy}, batch_size=[])
+        out = {"loss_actor": loss_actor, "loss_qvalue": loss_q, "loss_alpha": loss_alpha, "alpha": alpha,
+               "entropy": entropy}
+        if kl is not None:
+            out["kl"] = kl
+        return TensorDict(out, batch_size=[])

@@ -4,7 +4,9 @@ Same problem for all: observation dim 16, action dim 2 in [-1, 1], batch 256, a 
 tanh-Gaussian actor and twin 2 x 256 ReLU critics over (observation, action), Adam 3e-4,
 gamma 0.99, tau 0.005, automatic temperature (target entropy -2), a replay buffer pre-filled with
 random transitions. One update = sample a batch, compute the losses, backward, optimizer steps,
-target update. Timed:
+target update. The transitions also carry the user prior (``user_prior_loc``, ``user_prior_scale``) and
+the ``risk`` at s and s' (what the shared-control env writes); each wcrl variant's buffer keeps what its
+loss reads (``loss.in_keys``, as ``wcrl.train`` does). Timed:
 
   (a) wcrl + TorchRL SACLoss: the training step of ``wcrl.train`` itself (``Trainer._update``:
       TorchRL ReplayBuffer sample, loss, sum of loss_*, one backward, one Adam per parameter group
@@ -15,16 +17,18 @@ target update. Timed:
   (b+) with ``--fused-adam``: (b) with ``torch.optim.Adam(..., fused=True)`` (not what wcrl.train does
       today: shows what that change to the training step would give);
   (c) Stable-Baselines3 ``SAC.train(gradient_steps=N, batch_size=256)``, MlpPolicy with
-      net_arch=[256, 256] (SB3 is a benchmark-only dependency: ``pip install stable-baselines3``).
+      net_arch=[256, 256] (SB3 is a benchmark-only dependency: ``pip install stable-baselines3``);
+  (u) the same step as (b) with ``wcrl.losses.UserCompliantSACLoss`` (conf/algo/uc_sac.yaml:
+      user-compliant SAC, KL to the user prior in place of the entropy term, on FastSACLoss's kernel).
 
 torch runs on one thread. The variants are interleaved (order rotated every round) so that load
 from other processes hits them alike; the figures are medians over the rounds. "updates/s" is wall
 clock (what the target is about); "per CPU-s" divides by this thread's CPU time instead, which
 other processes on a busy machine disturb less (they still share caches and memory bandwidth).
-Target (issue): (b) >= 1.5 x (c) in updates/s.
+Targets (issues): (b) >= 1.5 x (c) in updates/s; (u) at most 15% more time per update than (b).
 
     python scripts/bench_sac.py [--repeats 7] [--updates 200] [--warmup 30] [--compile] [--fused-adam]
-                                [--no-sb3] [--buffer 100000] [--threads 1]
+                                [--no-sb3] [--no-uc] [--buffer 100000] [--threads 1]
 """
 from __future__ import annotations
 
@@ -40,6 +44,7 @@ import torch
 OBS, ACT, BATCH, HIDDEN = 16, 2, 256, (256, 256)
 LR, GAMMA, TAU = 3e-4, 0.99, 0.005
 TARGET = 1.5
+UC_TARGET = 1.15  # max time per update of (u) / (b)
 
 
 # ------------------------------------------------------------------------------------ wcrl
@@ -66,11 +71,17 @@ def make_wcrl(loss_cls, buffer_size: int, seed: int, adam_kwargs: dict | None = 
     g = torch.Generator().manual_seed(seed)
     n = buffer_size
     done = torch.rand(n, 1, generator=g) < 0.05
+
+    def prior():  # the user prior and the risk, as the shared-control env writes them
+        return {"user_prior_loc": torch.rand(n, ACT, generator=g) * 2 - 1, "user_prior_scale": torch.full((n, ACT), 0.3),
+                "risk": torch.rand(n, ACT, generator=g) * (torch.rand(n, 1, generator=g) < 0.2)}
+
     data = TensorDict({
         "observation": torch.randn(n, OBS, generator=g),
         "action": torch.rand(n, ACT, generator=g) * 2 - 1,
+        **prior(),
         "next": {"observation": torch.randn(n, OBS, generator=g), "reward": torch.randn(n, 1, generator=g),
-                 "done": done, "terminated": done.clone()},
+                 "done": done, "terminated": done.clone(), **prior()},
     }, [n])
     buffer = ReplayBuffer(storage=LazyTensorStorage(n), batch_size=BATCH)
     buffer.extend(data.select(*loss.in_keys, strict=False))
@@ -134,6 +145,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--compile", action="store_true", help="also time FastSACLoss(compile=True)")
     ap.add_argument("--fused-adam", action="store_true", help="also time (b) with Adam(fused=True)")
     ap.add_argument("--no-sb3", action="store_true", help="skip Stable-Baselines3 (no ratio vs. SB3)")
+    ap.add_argument("--no-uc", action="store_true", help="skip the user-compliant SAC loss (u)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
@@ -142,12 +154,16 @@ def main(argv=None) -> dict:
     warnings.filterwarnings("ignore", category=UserWarning)
     from torchrl.objectives import SACLoss
 
-    from wcrl.losses import FastSACLoss
+    from wcrl.losses import FastSACLoss, UserCompliantSACLoss
 
     variants: dict = {}  # name -> run(n_updates)
     variants["(a) wcrl + TorchRL SACLoss"], loss_a = make_wcrl(SACLoss, args.buffer, args.seed)
     variants["(b) wcrl + FastSACLoss"], loss_b = make_wcrl(FastSACLoss, args.buffer, args.seed)
     assert loss_b.fast_path_reason() is None, loss_b.fast_path_reason()
+    uc_key = "(u) wcrl + UserCompliantSACLoss"
+    if not args.no_uc:
+        variants[uc_key], loss_u = make_wcrl(UserCompliantSACLoss, args.buffer, args.seed, delta=0.5)
+        assert loss_u.fast_path_reason() is None, loss_u.fast_path_reason()
     if args.compile:
         t0 = time.perf_counter()
         variants["(b') wcrl + FastSACLoss(compile)"], _ = make_wcrl(FastSACLoss, args.buffer, args.seed, compile=True)
@@ -192,12 +208,21 @@ def main(argv=None) -> dict:
     for k in names:
         print(f"{k:38s} {med[k]:10.1f} {1e3 / med[k]:10.2f} {min(per[k]):6.0f}..{max(per[k]):<6.0f} {medc[k]:10.1f}")
     out = {"updates_per_s": med}
+    fast_key = names[1]
+    if uc_key in med:
+        # time per update (u) / (b): ratio of the medians and median of the per-round ratios
+        ratio = med[fast_key] / med[uc_key]
+        rr = statistics.median(f / u for f, u in zip(per[fast_key], per[uc_key]))
+        out["ratio_uc_vs_fast_time"] = ratio
+        verdict = "PASS" if ratio <= UC_TARGET else "FAIL"
+        print(f"{verdict}: (u) UserCompliantSACLoss {med[uc_key]:.1f} updates/s, {ratio:.3f} x the time of (b) "
+              f"FastSACLoss per update (median per-round ratio {rr:.3f}; target <= {UC_TARGET})")
     if sb3_key in med:
         # ratio of medians, and the median of the per-round ratios (both variants timed back to back)
         for k in names[:-1]:
             rr = statistics.median(a / c for a, c in zip(per[k], per[sb3_key]))
             print(f"{k.split()[0]} / (c) = {med[k] / med[sb3_key]:.2f}  (median per-round ratio {rr:.2f})")
-        ratio = med[names[1]] / med[sb3_key]
+        ratio = med[fast_key] / med[sb3_key]
         out["ratio_fast_vs_sb3"] = ratio
         verdict = "PASS" if ratio >= TARGET else "FAIL"
         print(f"{verdict}: wcrl + FastSACLoss at {ratio:.2f} x SB3's updates/s (target >= {TARGET} x)")

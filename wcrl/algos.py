@@ -52,10 +52,13 @@ def param_groups(loss: LossModule) -> dict[str, list[nn.Parameter]]:
 
 
 def build_sac(algo: DictConfig, env) -> AlgoParts:
-    """SAC with automatic temperature (Table 3.3 defaults in conf/algo/sac.yaml)."""
+    """SAC with automatic temperature (Table 3.3 defaults in conf/algo/sac.yaml), or user-compliant SAC
+    (conf/algo/uc_sac.yaml: the same networks, ``wcrl.losses.UserCompliantSACLoss``).
+    ``algo.model.shared_features`` (optional, default null): actor and critic share a feature MLP (Fig. 4.4)."""
     obs_dim = env.observation_spec["observation"].shape[-1]
     action_spec = env.full_action_spec_unbatched["action"] if hasattr(env, "full_action_spec_unbatched") else env.action_spec
-    actor, qvalue = sac_actor_critic(obs_dim, action_spec, hidden=tuple(algo.model.hidden), activation=algo.model.activation)
+    actor, qvalue = sac_actor_critic(obs_dim, action_spec, hidden=tuple(algo.model.hidden), activation=algo.model.activation,
+                                     shared_features=algo.model.get("shared_features"))
     loss_factory: Callable = hydra.utils.instantiate(algo.loss)
     loss = loss_factory(actor_network=actor, qvalue_network=qvalue, action_spec=action_spec)
     loss.make_value_estimator(gamma=algo.gamma)

@@ -106,7 +106,7 @@ def _find_transform(env, cls):
 
 def actor_module_from_policy(policy: nn.Module, env, algo: str) -> nn.Module:
     """The plain module for a TorchRL eval policy built by :mod:`wcrl.algos` (and its env)."""
-    if algo == "sac":
+    if algo in ("sac", "sac_torchrl", "uc_sac", "sac_agreeability"):  # every tanh-Gaussian actor of wcrl.algos.build_sac
         td_module = policy.module[0]  # ProbabilisticActor: [TensorDictModule(actor_net), ProbabilisticTensorDictModule]
         actor_net = td_module.module
         spec = env.full_action_spec_unbatched["action"]

@@ -214,7 +214,7 @@ class Trainer:
             o.step()
         self.parts.target_updater.step()
         self.updates += 1
-        return {k: float(v.detach()) for k, v in losses.items() if _is_loss(k) or k in ("alpha", "entropy")}
+        return {k: float(v.detach()) for k, v in losses.items() if _is_loss(k) or k in ("alpha", "entropy", "kl")}
 
     def run(self) -> dict:
         t = self.cfg.train
