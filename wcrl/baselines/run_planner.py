@@ -1,0 +1,183 @@
+"""Drive a world's scenarios with a planner baseline and write the evaluation tables (Table 3.4 rows).
+
+    python -m wcrl.baselines.run_planner                          # baseline=dwa, world=wst_train
+    python -m wcrl.baselines.run_planner world=wst_unseen planner.episodes=10
+    python -m wcrl.baselines.run_planner baseline.dwa.path_weight=0.5 planner.scenarios=[sc1]
+
+For every scenario (``planner.scenarios``, default the world's training scenarios), ``planner.episodes``
+evaluation episodes from the scenario's start (``task.reset_mode=eval``; ``planner.start_jitter``
+and ``planner.yaw_jitter_deg`` move the start per episode as in ``wcrl.evaluate``; with no jitter
+the planner and the simulator are deterministic, so one episode says it all), the planner
+choosing every control step's action from the ground-truth pose (perfect localisation, see
+:mod:`wcrl.baselines.dwa`). Writes, in the Hydra run directory
+(``outputs/planner/<baseline>/<world>/<date>/``), the same files as ``wcrl.evaluate``:
+
+- ``eval_summary.{csv,md,json}``: per scenario, full success, goal success, collisions per
+  episode, time (s, successful episodes), steps, reward, mean clearance; and the planner's
+  decision latency (p50 / p99 of every ``act`` call during the episodes, A* replans included:
+  they are the p99 tail) with its rate;
+- ``eval_episodes.csv``: one row per episode (with ``end``: success / crash / overturn / stuck /
+  max_steps, minimum clearance, A* plans and failures);
+- ``trajectories.png``: the world from above with the driven trajectories and crashes.
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+import hydra
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from ..config import CONFIG_PATH, register_resolvers
+
+register_resolvers()
+
+
+def make_planner(cfg: DictConfig, world, scenario, control_period: float, arena=None):
+    """The planner of ``cfg.baseline`` for one scenario (only ``dwa`` so far)."""
+    name = cfg.baseline.get("name")
+    if name == "dwa":
+        from .dwa import build_dwa_planner
+
+        return build_dwa_planner(cfg.baseline, world, scenario.subgoals, OmegaConf.to_container(cfg.robot, resolve=True),
+                                 control_period=control_period, arena=arena)
+    raise ValueError(f"run_planner drives planner baselines (baseline=dwa); got baseline {name!r}. "
+                     "DLAFF is a shared-control filter: it runs through the shared-control evaluation.")
+
+
+def episode_end(td, steps: int, max_steps: int, n_goals: int) -> str:
+    reached = int(td["subgoal_index"])
+    if bool(td["crash"]):
+        return "crash"
+    if bool(td["terminated"]) and reached >= n_goals:
+        return "success"
+    if bool(td["terminated"]):
+        return "overturn"
+    if steps >= max_steps:
+        return "max_steps"
+    return "stuck"
+
+
+def run_episode(env, scenario: str, planner, episode: int = 0) -> tuple[dict, list[float]]:
+    """One episode; returns (episode row in ``wcrl.evaluate``'s format, per-decision wall times)."""
+    base = env.base_env
+    base.set_scenario(scenario)
+    td = env.reset()
+    planner.reset()
+    dt = base.sim.physics.control_period
+    max_steps = base.task.max_steps
+    poses = [td["true_pose"].numpy().copy()]
+    crashes, clear, times = [], [], []
+    ret, steps, collisions = 0.0, 0, 0
+    while True:
+        pose = td["true_pose"].numpy()
+        t0 = time.perf_counter()
+        action = planner.act(pose, velocity=td["velocity"].numpy(), subgoal_index=int(td["subgoal_index"]))
+        times.append(time.perf_counter() - t0)
+        td.set("action", torch.as_tensor(action, dtype=torch.float32))
+        td = env.step(td)["next"]
+        steps += 1
+        ret += float(td["reward"])
+        clear.append(float(td["clearance"]))
+        poses.append(td["true_pose"].numpy().copy())
+        if bool(td["crash"]):
+            collisions += 1
+            crashes.append(poses[-1][:2])
+        if bool(td["done"]) or steps >= max_steps:
+            break
+    n_goals = len(base.task.subgoals)
+    reached = int(td["subgoal_index"])
+    crashed = bool(td["crash"])
+    xy = np.asarray(poses)[:, :2]
+    row = {
+        "scenario": scenario, "episode": episode, "success": reached >= n_goals and not crashed, "goals_reached": reached,
+        "n_goals": n_goals, "collisions": collisions, "steps": steps, "time_s": round(steps * dt, 2), "reward": round(ret, 2),
+        "mean_clearance_m": round(float(np.mean(clear)), 4), "min_clearance_m": round(float(np.min(clear)), 4),
+        "end": episode_end(td, steps, max_steps, n_goals), "safety_stops": 0,
+        "plans": len(getattr(planner, "plans", [])), "plan_failures": int(getattr(planner, "plan_failures", 0)),
+        "xy": xy, "crash_xy": np.asarray(crashes, dtype=float).reshape(-1, 2),
+    }
+    return row, times
+
+
+def latency(times: list[float]) -> dict[str, float]:
+    p50, p99 = np.percentile(times, [50, 99])
+    return {"p50_ms": 1e3 * float(p50), "p99_ms": 1e3 * float(p99), "max_ms": 1e3 * float(np.max(times)),
+            "rate_hz": 1.0 / float(p50), "decisions": len(times)}
+
+
+def run(cfg: DictConfig, out_dir: Path) -> dict:
+    from ..envs import make_env
+    from ..evaluate import summarise, write_tables
+    from ..render import save_world_png
+
+    p = cfg.planner
+    OmegaConf.set_struct(cfg, False)
+    cfg.task.task.reset_mode = "eval"
+    cfg.task.task.eval_start_jitter = float(p.start_jitter)
+    cfg.task.task.eval_yaw_jitter_deg = float(p.yaw_jitter_deg)
+    if p.max_steps:
+        cfg.task.task.max_steps = int(p.max_steps)
+    env = make_env(cfg)
+    env.set_seed(int(cfg.seed))
+    base = env.base_env
+    world = base.world
+    if world.procedural is not None:
+        raise ValueError(f"world {world.name!r} has procedural obstacles and random goals: the planner baseline "
+                         "runs on the fixed-scenario worlds (wst_train, wst_unseen, real_circuit)")
+    names = list(p.scenarios) if p.scenarios else [s.name for s in world.scenarios if s.train]
+    control_period = base.sim.physics.control_period
+    summary, episodes, all_times, plan_ms = [], [], [], []
+    label = str(cfg.baseline.name).upper()
+    for name in names:
+        planner = make_planner(cfg, world, world.scenario(name), control_period)
+        rows = []
+        for ep in range(int(p.episodes)):
+            row, times = run_episode(env, name, planner, ep)
+            rows.append(row)
+            all_times += times
+            plan_ms += [pl["time_ms"] for pl in planner.plans]
+            print(" ".join(f"{k}={v}" for k, v in row.items() if k not in ("xy", "crash_xy")), flush=True)
+        episodes += rows
+        summary.append(summarise(rows, world.name, label))
+    lat = latency(all_times)
+    lat["astar_p50_ms"] = float(np.median(plan_ms)) if plan_ms else math.nan
+    lat["astar_max_ms"] = float(np.max(plan_ms)) if plan_ms else math.nan
+    write_tables(summary, episodes, out_dir, lat)
+    extra = (f"A* plans: {len(plan_ms)}, p50 {lat['astar_p50_ms']:.1f} ms, max {lat['astar_max_ms']:.1f} ms; "
+             f"max decision {lat['max_ms']:.1f} ms over {lat['decisions']} decisions (this CPU). "
+             "Localisation: ground-truth pose (perfect localisation, the thesis used AMCL); map: the world file "
+             "rasterised (the thesis used a laser-SLAM map).")
+    with open(out_dir / "eval_summary.md", "a") as fh:
+        fh.write(extra + "\n")
+    ends = {}
+    for r in episodes:
+        ends.setdefault(r["scenario"], []).append(r["end"])
+    (out_dir / "planner_info.json").write_text(json.dumps({"baseline": OmegaConf.to_container(cfg.baseline, resolve=True),
+                                                           "latency": lat, "ends": ends}, indent=2))
+    show = [r for r in episodes if r["episode"] < int(p.draw_episodes)]
+    trajs = [{"xy": r["xy"], "label": f"{r['scenario']} #{r['episode']} ({r['end']}, {r['goals_reached']}/{r['n_goals']})",
+              "crashes": r["crash_xy"]} for r in show]
+    save_world_png(world, out_dir / "trajectories.png", trajectories=trajs, title=f"{label} on {world.name}")
+    env.close()
+    print(f"decision latency p50 {lat['p50_ms']:.2f} ms p99 {lat['p99_ms']:.2f} ms ({lat['rate_hz']:.0f} Hz); "
+          f"wrote {out_dir / 'eval_summary.md'} and {out_dir / 'trajectories.png'}")
+    return {"summary": summary, "latency": lat, "episodes": episodes}
+
+
+@hydra.main(config_path=CONFIG_PATH, config_name="planner", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    from hydra.core.hydra_config import HydraConfig
+
+    out = Path(HydraConfig.get().runtime.output_dir) / cfg.planner.out_dir
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
+    run(cfg, out)
+
+
+if __name__ == "__main__":
+    main()
