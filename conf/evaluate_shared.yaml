@@ -6,7 +6,7 @@ defaults:
   - override task: shared_control
   - _self_
 
-assist: none                 # an assistive checkpoint (algo uc_sac / sac_agreeability), or none
+assist: none                 # an assistive checkpoint (algo uc_sac / sac_agreeability), dlaff_sonar, dlaff_lidar, or none
 users: [optimal, shaky, laggy, twitchy]
 eval:
   episodes: 100

@@ -1,14 +1,15 @@
 """Regenerate Table 4.1, Table 4.2 and Fig. 4.7 from the shipped shared-control checkpoints.
 
     python scripts/table4.py [--episodes 100] [--num-envs 4] [--out docs/results/ch4] [--force]
-                             [--only table4_1,table4_2,fig4_7] [--variants none,uc_sac_laggy]
+                             [--only table4_1,table4_2,table4_3,fig4_7] [--variants none,uc_sac_laggy]
 
 Every (variant, user) pair is one evaluation on the combined WST scenario
 (``wcrl.evaluate_shared``), cached as ``<out>/cells/<variant>__<user>.json`` (re-used by the
 tables that share it: the unassisted and the laggy rows; ``--force`` reruns). Variants are the
 ``policies/manifest.yaml`` entries ``uc_sac_shaky``, ``uc_sac_laggy``, ``uc_sac_twitchy``,
-``sac_agreeability``, ``uc_sac_laggy_norisk`` plus ``none`` (the user drives alone). Writes
-``table4_1.md``, ``table4_2.md``, ``fig4_7.md`` / ``fig4_7.png`` (wcrl, with the thesis's numbers
+``sac_agreeability``, ``uc_sac_laggy_norisk`` plus ``none`` (the user drives alone) and the
+DLAFF baselines ``dlaff_sonar`` / ``dlaff_lidar`` (Table 4.3). Writes
+``table4_1.md``, ``table4_2.md``, ``table4_3.md``, ``fig4_7.md`` / ``fig4_7.png`` (wcrl, with the thesis's numbers
 in brackets) and ``trajectories_laggy.png``: the laggy user unassisted and assisted on one map.
 """
 from __future__ import annotations
@@ -22,7 +23,7 @@ import numpy as np
 from wcrl.config import compose
 from wcrl.evaluate_shared import draw_trajectories, evaluate_user
 from wcrl.reproduce import load_manifest
-from wcrl.reproduce_shared import USERS, cell_path, plot_risk, table_4_1, table_4_2, table_risk
+from wcrl.reproduce_shared import USERS, cell_path, plot_risk, table_4_1, table_4_2, table_4_3, table_risk
 
 ROOT = Path(__file__).resolve().parents[1]
 TABLES = {
@@ -30,7 +31,9 @@ TABLES = {
     "table4_2": {"no assistance": "none", "original SAC + agreeability": "sac_agreeability",
                  "user-compliant SAC": "uc_sac_laggy"},
     "fig4_7": {"risk-aware": "uc_sac_laggy", "no risk": "uc_sac_laggy_norisk"},
+    "table4_3": {"DLAFF (sonar)": "dlaff_sonar", "DLAFF (LiDAR)": "dlaff_lidar"},
 }
+BUILTIN = ("none", "dlaff_sonar", "dlaff_lidar")  # variants that are not checkpoints
 
 
 def run_cell(variant: str, user: str, checkpoint: str, args, cells: Path) -> dict:
@@ -71,11 +74,11 @@ def main(argv=None) -> dict:
     variants = list(dict.fromkeys(v for t in wanted for v in TABLES[t].values()))
     if args.variants:
         variants, wanted = [v.strip() for v in args.variants.split(",") if v.strip()], []
-    missing = [v for v in variants if v != "none" and v not in manifest]
+    missing = [v for v in variants if v not in BUILTIN and v not in manifest]
     if missing:
         raise SystemExit(f"policies/manifest.yaml has no entry for {missing}")
     for v in variants:
-        ckpt = "none" if v == "none" else str(ROOT / manifest[v])
+        ckpt = v if v in BUILTIN else str(ROOT / manifest[v])
         for u in USERS:
             run_cell(v, u, ckpt, args, cells)
     texts = {}
@@ -83,6 +86,8 @@ def main(argv=None) -> dict:
         texts["table4_1"] = table_4_1(cells, TABLES["table4_1"])
     if "table4_2" in wanted:
         texts["table4_2"] = table_4_2(cells, TABLES["table4_2"])
+    if "table4_3" in wanted:
+        texts["table4_3"] = table_4_3(cells, TABLES["table4_3"])
     if "fig4_7" in wanted:
         texts["fig4_7"] = table_risk(cells, TABLES["fig4_7"]["risk-aware"], TABLES["fig4_7"]["no risk"])
         plot_risk(cells, TABLES["fig4_7"]["risk-aware"], TABLES["fig4_7"]["no risk"], out / "fig4_7.png")

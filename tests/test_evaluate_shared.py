@@ -9,7 +9,7 @@ import pytest
 
 from wcrl.config import compose
 from wcrl.evaluate_shared import _fresh, _row, evaluate_user, summarise, user_config
-from wcrl.reproduce_shared import TABLE_4_1, cell_path, table_4_1, table_4_2, table_risk
+from wcrl.reproduce_shared import TABLE_4_1, cell_path, table_4_1, table_4_2, table_4_3, table_risk
 
 
 def _rows():
@@ -47,6 +47,8 @@ def test_tables_from_cells(tmp_path):
     t2 = table_4_2(cells, {"no assistance": "none"})
     assert f"{s['success_rate']:.2f} / {s['crash_rate']:.2f} / {s['step_ratio']:.2f} (0.23 / 1.00 / 0.24)" in t2
     assert "| laggy | risk-aware |" in table_risk(cells, "none", "other")
+    t3 = table_4_3(cells, {"DLAFF (sonar)": "none"})
+    assert f"{s['success_rate']:.2f} / {s['crash_rate']:.2f} (0.20 / 1.00)" in t3
 
 
 def test_unassisted_episodes_end_to_end():
@@ -62,3 +64,11 @@ def test_unassisted_episodes_end_to_end():
     again, _ = evaluate_user(cfg, "laggy")
     assert json.dumps(again) == json.dumps(summary)  # same seed, same episodes (NaN-safe comparison)
     assert np.isfinite(summary["reward"])
+
+
+@pytest.mark.parametrize("assist", ["dlaff_sonar", "dlaff_lidar"])
+def test_dlaff_assistance_damps_the_users_command(assist):
+    cfg = compose("evaluate_shared", [f"assist={assist}", "eval.episodes=2", "eval.num_envs=2", "eval.max_steps=40"])
+    summary, rows = evaluate_user(cfg, "twitchy")
+    assert summary["assist"] == assist and len(rows) == 2
+    assert 0.0 < summary["agreeability"] <= 1.0

@@ -2,6 +2,7 @@
 
     python -m wcrl.evaluate_shared assist=policies/uc_sac_laggy/policy.pt            # assisted
     python -m wcrl.evaluate_shared assist=none                                      # the user alone
+    python -m wcrl.evaluate_shared assist=dlaff_sonar                               # DLAFF (Table 4.3)
     python -m wcrl.evaluate_shared assist=... 'users=[laggy]' eval.episodes=100 world=wst_train
 
 The evaluation scenario is the combined WST run (all 11 subgoals, ``eval.scenario=combined``),
@@ -10,7 +11,8 @@ started at the scenario start with a small jitter, with the autonomous policy as
 ``assist=<checkpoint>`` the assistive agent's action is executed (the env is rebuilt from the
 configuration stored in the checkpoint, so its observation is assembled as in training); with
 ``assist=none`` the noisy user command itself is executed (Table 4.1 row "none", Table 4.2 "no
-assistance").
+assistance"); with ``assist=dlaff_sonar|dlaff_lidar`` the DLAFF potential field
+(:mod:`wcrl.baselines.dlaff`, ``conf/baseline/``) damps it (Table 4.3).
 
 Metrics per user (Sec. 4.5, Tables 4.1-4.2, Fig. 4.7), over ``eval.episodes`` episodes:
 
@@ -90,6 +92,8 @@ def build(cfg: DictConfig, user, num_envs: int, seed: int):
         _eval_task(pcfg, e)
         env = make_env(pcfg, seed=seed, num_envs=num_envs)
         return env, user_passthrough_policy(), "none"
+    if str(cfg.assist) in DLAFF_ASSISTS:
+        return _build_dlaff(cfg, user, num_envs, seed)
     from .train import make_train_env
 
     ckpt = load_checkpoint(cfg.assist)
@@ -109,6 +113,32 @@ def build(cfg: DictConfig, user, num_envs: int, seed: int):
     parts.loss.load_state_dict(ckpt["loss"])
     parts.eval_policy.eval()
     return env, parts.eval_policy, str(pcfg.algo.name)
+
+
+DLAFF_ASSISTS = ("dlaff_sonar", "dlaff_lidar")
+
+
+def _build_dlaff(cfg: DictConfig, user: DictConfig, num_envs: int, seed: int):
+    """The DLAFF potential field (Sec. 4.5.2, Table 4.3) damping the user's command. For
+    ``dlaff_lidar`` the chair also carries the front LiDAR of ``conf/sensors/lidar.yaml`` (the user
+    policy and the risk keep reading the sonars)."""
+    import wcrl.conf
+    from wcrl.baselines.dlaff import DLAFFModule, build_dlaff
+    from wcrl.envs import make_env
+
+    conf = Path(wcrl.conf.__file__).parent
+    baseline = OmegaConf.load(conf / "baseline" / f"{cfg.assist}.yaml")
+    pcfg = OmegaConf.create(OmegaConf.to_container(cfg, resolve=False))
+    OmegaConf.set_struct(pcfg, False)
+    pcfg.user = user
+    key = str(baseline.sensor_key)
+    if key not in pcfg.sensors.range_sensors:
+        pcfg.sensors.range_sensors[key] = OmegaConf.load(conf / "sensors" / f"{key}.yaml").range_sensors[key]
+    _eval_task(pcfg, cfg.eval)
+    env = make_env(pcfg, seed=seed, num_envs=num_envs)
+    plain = OmegaConf.to_container(pcfg, resolve=True)
+    dlaff = build_dlaff(OmegaConf.to_container(baseline, resolve=True), plain["robot"], plain["sensors"]["range_sensors"])
+    return env, DLAFFModule(dlaff, action_key="user_action"), str(baseline.name)
 
 
 def run_episodes(env, policy, episodes: int, deterministic: bool, k: float, keep_xy: int = 1) -> list[dict]:

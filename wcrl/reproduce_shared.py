@@ -81,6 +81,20 @@ def table_4_2(cells: Path, rows: dict[str, str]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def table_4_3(cells: Path, rows: dict[str, str]) -> str:
+    """``rows``: Table 4.3 row label -> variant (dlaff_sonar, dlaff_lidar). Cells: success / crash rate."""
+    lines = ["| method | " + " | ".join(f"{u}: success / crash rate" for u in USERS) + " |", "|---|" + "---|" * len(USERS)]
+    for label, variant in rows.items():
+        out = []
+        for u in USERS:
+            c = load_cell(cells, variant, u)
+            ref = TABLE_4_3[label][u]
+            got = f"{fmt(c['success_rate'])} / {fmt(c['crash_rate'])}" if c else "not run"
+            out.append(f"{got} ({fmt(ref[0])} / {fmt(ref[1])})")
+        lines.append(f"| {label} | " + " | ".join(out) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def table_risk(cells: Path, with_risk: str, without_risk: str) -> str:
     """Fig. 4.7 as a table: success, crash rate, clearance and completion time with and without risk."""
     lines = ["| user | model | success rate | crash rate | clearance (m) | completion time (s) | episode time (s) |",
