@@ -67,32 +67,27 @@ def table_4_1(cells: Path, rows: dict[str, str]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def table_4_2(cells: Path, rows: dict[str, str]) -> str:
-    """``rows``: Table 4.2 row label -> variant. Cells: SR / CR / ESR, wcrl then (thesis)."""
-    lines = ["| method | " + " | ".join(f"{u}: SR / CR / ESR" for u in USERS) + " |", "|---|" + "---|" * len(USERS)]
+def _per_user_table(cells: Path, rows: dict[str, str], ref: dict, keys: tuple, header: str) -> str:
+    """One row per ``rows`` label (-> variant), one cell per user: ``keys`` of the cell, wcrl then (thesis)."""
+    lines = ["| method | " + " | ".join(f"{u}: {header}" for u in USERS) + " |", "|---|" + "---|" * len(USERS)]
     for label, variant in rows.items():
         out = []
         for u in USERS:
             c = load_cell(cells, variant, u)
-            ref = TABLE_4_2[label][u]
-            got = f"{fmt(c['success_rate'])} / {fmt(c['crash_rate'])} / {fmt(c['step_ratio'])}" if c else "not run"
-            out.append(f"{got} ({fmt(ref[0])} / {fmt(ref[1])} / {fmt(ref[2])})")
+            got = " / ".join(fmt(c[k]) for k in keys) if c else "not run"
+            out.append(f"{got} ({' / '.join(fmt(v) for v in ref[label][u])})")
         lines.append(f"| {label} | " + " | ".join(out) + " |")
     return "\n".join(lines) + "\n"
+
+
+def table_4_2(cells: Path, rows: dict[str, str]) -> str:
+    """``rows``: Table 4.2 row label -> variant. Cells: SR / CR / ESR, wcrl then (thesis)."""
+    return _per_user_table(cells, rows, TABLE_4_2, ("success_rate", "crash_rate", "step_ratio"), "SR / CR / ESR")
 
 
 def table_4_3(cells: Path, rows: dict[str, str]) -> str:
     """``rows``: Table 4.3 row label -> variant (dlaff_sonar, dlaff_lidar). Cells: success / crash rate."""
-    lines = ["| method | " + " | ".join(f"{u}: success / crash rate" for u in USERS) + " |", "|---|" + "---|" * len(USERS)]
-    for label, variant in rows.items():
-        out = []
-        for u in USERS:
-            c = load_cell(cells, variant, u)
-            ref = TABLE_4_3[label][u]
-            got = f"{fmt(c['success_rate'])} / {fmt(c['crash_rate'])}" if c else "not run"
-            out.append(f"{got} ({fmt(ref[0])} / {fmt(ref[1])})")
-        lines.append(f"| {label} | " + " | ".join(out) + " |")
-    return "\n".join(lines) + "\n"
+    return _per_user_table(cells, rows, TABLE_4_3, ("success_rate", "crash_rate"), "success / crash rate")
 
 
 def table_risk(cells: Path, with_risk: str, without_risk: str) -> str:
