@@ -13,3 +13,22 @@ fi
 .venv/bin/python -m pip install -q --disable-pip-version-check "torch==2.13.0"
 .venv/bin/python -m pip install -q --disable-pip-version-check -e ".[test]"
 .venv/bin/python -c "import wcrl.envs, torchrl, pybullet; print('wcrl ready: torchrl', torchrl.__version__)"
+# ROS 1 for the deployment node and its hardware-in-the-loop tests (issue 6): Debian's ros-core and
+# rospy packages (as root with apt-get), made importable from the venv by a .pth that APPENDS
+# /usr/lib/python3/dist-packages after the venv's own paths (venv packages win). Without root the
+# ROS integration tests skip (tests/test_deploy.py).
+ROS_PKGS="ros-core python3-rospy python3-std-msgs python3-sensor-msgs python3-nav-msgs python3-geometry-msgs"
+if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+  if ! command -v roscore >/dev/null 2>&1 || ! /usr/bin/python3 -c "import rospy, sensor_msgs.msg, nav_msgs.msg, geometry_msgs.msg" >/dev/null 2>&1; then
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get install -y -qq --no-install-recommends $ROS_PKGS >/dev/null 2>&1 \
+      || { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq --no-install-recommends $ROS_PKGS >/dev/null; }
+  fi
+elif ! command -v roscore >/dev/null 2>&1; then
+  echo "note: not root (or no apt-get) and ROS is not installed: the ROS deployment tests will be skipped"
+fi
+if [ -d /usr/lib/python3/dist-packages/rospy ]; then
+  SITE=$(.venv/bin/python -c "import sysconfig; print(sysconfig.get_paths()['purelib'])")
+  echo "/usr/lib/python3/dist-packages" > "$SITE/zz_ros_dist_packages.pth"
+  .venv/bin/python -c "import rospy, sensor_msgs.msg, nav_msgs.msg, geometry_msgs.msg; print('ROS 1 ready: rospy from', rospy.__file__)"
+fi

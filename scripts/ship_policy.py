@@ -6,8 +6,9 @@
 Writes ``policies/<name>/policy.pt`` (the checkpoint, loadable with ``weights_only=True``) and
 ``policies/<name>/provenance.json``: the training command, the commit the run started from, seed,
 env steps, gradient updates, wall-clock, machine, the training config, the learning-curve data
-and an evaluation (wcrl.evaluate) on the training and unseen environments. Also copies the
-learning curve. Registers the policy in ``policies/manifest.yaml`` under ``--variant``.
+and an evaluation (wcrl.evaluate) on the training and unseen environments (``--worlds`` with no
+name: none; shared-control models are evaluated by scripts/table4.py, which adds its results to
+the provenance file). Also copies the learning curve. Registers the policy in ``policies/manifest.yaml`` under ``--variant``.
 """
 from __future__ import annotations
 
@@ -58,13 +59,18 @@ def main(argv=None) -> dict:
         res = evaluate(eval_config(str(dest / "policy.pt"), world, args.episodes, False), dest / f"eval_{world}")
         evals[world] = res
     cfg = OmegaConf.create(ckpt["config"])
+    shared = OmegaConf.select(cfg, "task.reward.mode") == "shared_control"
     prov = {
         "name": args.name,
         "command": args.command,
         "commit": args.commit,
         "seed": int(cfg.seed),
         "algo": ckpt["algo"],
-        "sensors": OmegaConf.to_container(cfg.sensors.observation, resolve=False),
+        "sensors": OmegaConf.to_container(cfg.task.observation if shared else cfg.sensors.observation, resolve=False),
+        "task": str(OmegaConf.select(cfg, "task.reward.mode")),
+        "world": str(cfg.world.name),
+        "user": OmegaConf.to_container(cfg.user, resolve=True) if shared else None,
+        "randomization": OmegaConf.to_container(cfg.randomization, resolve=True),
         "checkpoint": args.which,
         "checkpoint_env_steps": int(ckpt["step"]),
         "checkpoint_updates": int(ckpt["updates"]),

@@ -79,8 +79,13 @@ def main(argv=None) -> dict:
         raise SystemExit(f"policies/manifest.yaml has no entry for {missing}")
     for v in variants:
         ckpt = v if v in BUILTIN else str(ROOT / manifest[v])
-        for u in USERS:
-            run_cell(v, u, ckpt, args, cells)
+        results = {u: run_cell(v, u, ckpt, args, cells)["summary"] for u in USERS}
+        prov = Path(ckpt).parent / "provenance.json"
+        if v not in BUILTIN and prov.exists():  # the shipped model's evaluation goes into its provenance
+            p = json.loads(prov.read_text())
+            p["evaluation_shared"] = {"scenario": "wst_train combined (11 goals)", "episodes": results[USERS[0]]["episodes"],
+                                      "seed": args.seed, "command": "python scripts/table4.py", "summary": results}
+            prov.write_text(json.dumps(p, indent=2))
     texts = {}
     if "table4_1" in wanted:
         texts["table4_1"] = table_4_1(cells, TABLES["table4_1"])

@@ -15,7 +15,14 @@ TABLE_3_4 = {
     ("sc1", "RL(safe)"): {"wst_train": (0.98, 0.0, 54.7), "wst_unseen": (0.94, 0.0, 46.6)},
     ("sc2", "RL"): {"wst_train": (0.74, 0.26, 79.4), "wst_unseen": (0.87, 0.13, 47.8)},
     ("sc2", "RL(safe)"): {"wst_train": (0.89, 0.0, 82.8), "wst_unseen": (0.97, 0.0, 49.3)},
+    # the planners: the thesis gives only "fails" / "ok" and the time of the successful runs
+    ("sc1", "DWA"): {"wst_train": (0.0, None, None), "wst_unseen": (1.0, None, 103.4)},
+    ("sc1", "TEB"): {"wst_train": (1.0, None, 75.8), "wst_unseen": (1.0, None, 58.7)},
+    ("sc2", "DWA"): {"wst_train": (0.0, None, None), "wst_unseen": (1.0, None, 94.6)},
+    ("sc2", "TEB"): {"wst_train": (0.0, None, None), "wst_unseen": (1.0, None, 65.2)},
 }
+# methods with no implementation in wcrl, and why (shown in the table instead of numbers)
+NOT_IMPLEMENTED = {"TEB": "not implemented (no faithful Python TEB)"}
 # unseen-env scenarios pair with the training ones in order
 UNSEEN_NAMES = {"sc1": "path1", "sc2": "path2"}
 
@@ -58,14 +65,17 @@ def table_3_4(results: dict, out: Path) -> str:
              "| unseen: success (thesis) | unseen: collisions (thesis) | unseen: time s (thesis) |",
              "|---|---|---|---|---|---|---|---|"]
     for sc in ("sc1", "sc2"):
-        for variant in ("RL", "RL(safe)"):
+        for variant in ("RL", "RL(safe)", "DWA", "TEB"):
             cells = [sc.replace("sc", "Sc."), variant]
             for world in ("wst_train", "wst_unseen"):
                 name = sc if world == "wst_train" else UNSEEN_NAMES[sc]
                 rows = {r["scenario"]: r for r in results.get((world, variant), [])}
                 r = rows.get(name)
                 ref = TABLE_3_4[(sc, variant)][world]
-                if r is None:
+                if variant in NOT_IMPLEMENTED:
+                    cells += [f"{NOT_IMPLEMENTED[variant]} ({fmt(ref[0], True)})", f"- ({fmt(ref[1])})",
+                              f"- ({fmt(ref[2], digits=1)})"]
+                elif r is None:
                     cells += ["not run"] * 3
                 else:
                     cells += [f"{fmt(r['full_success'], True)} ({fmt(ref[0], True)})",
