@@ -31,7 +31,8 @@ TABLES = {
     "table4_2": {"no assistance": "none", "original SAC + agreeability": "sac_agreeability",
                  "user-compliant SAC": "uc_sac_laggy"},
     "fig4_7": {"risk-aware": "uc_sac_laggy", "no risk": "uc_sac_laggy_norisk"},
-    "table4_3": {"DLAFF (sonar)": "dlaff_sonar", "DLAFF (LiDAR)": "dlaff_lidar"},
+    "table4_3": {"no assistance": "none", "user-compliant SAC": "uc_sac_laggy", "DLAFF (sonar)": "dlaff_sonar",
+                 "DLAFF (LiDAR)": "dlaff_lidar"},
 }
 BUILTIN = ("none", "dlaff_sonar", "dlaff_lidar")  # variants that are not checkpoints
 

@@ -28,8 +28,10 @@ TABLE_4_2 = {
     "user-compliant SAC": {"optimal": (0.96, 0.1, 0.7), "shaky": (0.84, 0.24, 0.76), "laggy": (0.81, 0.36, 0.69),
                            "twitchy": (0.55, 0.48, 0.83)},
 }
-# Table 4.3 (DLAFF): (success, crash rate) per user
+# Table 4.3: (success, crash rate) per user; its no-assistance and user-compliant rows are Table 4.2's
 TABLE_4_3 = {
+    "no assistance": {u: v[:2] for u, v in TABLE_4_2["no assistance"].items()},
+    "user-compliant SAC": {u: v[:2] for u, v in TABLE_4_2["user-compliant SAC"].items()},
     "DLAFF (sonar)": {"optimal": (0.95, 0.12), "shaky": (0.7, 0.68), "laggy": (0.2, 1.0), "twitchy": (0.31, 0.92)},
     "DLAFF (LiDAR)": {"optimal": (0.94, 0.16), "shaky": (0.63, 0.68), "laggy": (0.26, 1.0), "twitchy": (0.23, 1.0)},
 }
