@@ -22,7 +22,8 @@ if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
   if ! command -v roscore >/dev/null 2>&1 || ! /usr/bin/python3 -c "import rospy, sensor_msgs.msg, nav_msgs.msg, geometry_msgs.msg" >/dev/null 2>&1; then
     export DEBIAN_FRONTEND=noninteractive
     apt-get install -y -qq --no-install-recommends $ROS_PKGS >/dev/null 2>&1 \
-      || { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq --no-install-recommends $ROS_PKGS >/dev/null; }
+      || { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq --no-install-recommends $ROS_PKGS >/dev/null; } \
+      || echo "note: installing ROS ($ROS_PKGS) failed: the ROS deployment tests will be skipped"
   fi
 elif ! command -v roscore >/dev/null 2>&1; then
   echo "note: not root (or no apt-get) and ROS is not installed: the ROS deployment tests will be skipped"

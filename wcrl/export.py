@@ -14,7 +14,7 @@ deterministic action ``[B, 2]`` in the env's normalised units (``v / v_max``, ``
 
 :func:`export_torchscript` and :func:`export_onnx` write the module (ONNX: opset 17, dynamic batch
 axis) and, next to it, ``<stem>_io.json`` (or an explicit ``io_path``) with the observation layout
-(the checkpoint's ``sensors.observation`` entries, resolved, with the size of each piece) and the
+(the checkpoint's ``sensors.observation`` entries, or ``task.observation`` for a shared-control model, resolved, with the size of each piece) and the
 action scaling (the robot's max speeds), so a robot node assembles the same values and scales the
 output the same way. :class:`OnnxPolicy` runs an exported file with onnxruntime (CPU, 1 thread);
 :func:`latency` times a callable at batch 1.
@@ -128,7 +128,8 @@ def io_spec(env, cfg) -> dict:
     """Observation layout and action scaling of a policy (what ``<stem>_io.json`` holds)."""
     from wcrl.envs.transforms import ObservationAssembler
 
-    entries = OmegaConf.to_container(cfg.sensors.observation, resolve=True)
+    shared = OmegaConf.select(cfg, "task.reward.mode") == "shared_control"  # the 17-value observation of Sec. 4.4
+    entries = OmegaConf.to_container(cfg.task.observation if shared else cfg.sensors.observation, resolve=True)
     asm = _find_transform(env, ObservationAssembler)
     sizes = list(asm._sizes) if asm is not None and asm._sizes is not None else [None] * len(entries)
     obs_dim = int(env.observation_spec["observation"].shape[-1])
