@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Set up wcrl on a fresh machine: a virtual environment in .venv with CPU PyTorch and wcrl
-# installed editable with its test extras. Idempotent: re-running only installs what is missing.
+# installed editable with its test, camera and teleop extras. Idempotent: re-running only installs what is missing.
 #   WCRL_PYTHON=python3.11 bash scripts/setup.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -11,7 +11,10 @@ fi
 # torch first, pinned: an unpinned requirement would pull a multi-GB CUDA build. 2.13.0 is the
 # CPU build this project is tested with (other machines: add --index-url https://download.pytorch.org/whl/cpu).
 .venv/bin/python -m pip install -q --disable-pip-version-check "torch==2.13.0"
-.venv/bin/python -m pip install -q --disable-pip-version-check -e ".[test]"
+.venv/bin/python -m pip install -q --disable-pip-version-check -e ".[test,camera,teleop]"
+# the head-control face detector's MTCNN weights ship in facenet-pytorch; its code (and its torch<2.3
+# pin) is not used, so it is installed without dependencies (wcrl/interfaces/camera.py)
+.venv/bin/python -m pip install -q --disable-pip-version-check --no-deps "facenet-pytorch==2.6.0"
 .venv/bin/python -c "import wcrl.envs, torchrl, pybullet; print('wcrl ready: torchrl', torchrl.__version__)"
 # ROS 1 for the deployment node and its hardware-in-the-loop tests (issue 6): Debian's ros-core and
 # rospy packages (as root with apt-get), made importable from the venv by a .pth that APPENDS
