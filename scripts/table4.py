@@ -7,7 +7,7 @@ Every (variant, user) pair is one evaluation on the combined WST scenario
 (``wcrl.evaluate_shared``), cached as ``<out>/cells/<variant>__<user>.json`` (re-used by the
 tables that share it: the unassisted and the laggy rows; ``--force`` reruns). Variants are the
 ``policies/manifest.yaml`` entries ``uc_sac_shaky``, ``uc_sac_laggy``, ``uc_sac_twitchy``,
-``sac_agreeability``, ``uc_sac_laggy_norisk`` plus ``none`` (the user drives alone) and the
+``sac_agreeability_laggy``, ``uc_sac_laggy_norisk`` plus ``none`` (the user drives alone) and the
 DLAFF baselines ``dlaff_sonar`` / ``dlaff_lidar`` (Table 4.3). Writes
 ``table4_1.md``, ``table4_2.md``, ``table4_3.md``, ``fig4_7.md`` / ``fig4_7.png`` (wcrl, with the thesis's numbers
 in brackets) and ``trajectories_laggy.png``: the laggy user unassisted and assisted on one map.
@@ -28,7 +28,7 @@ from wcrl.reproduce_shared import USERS, cell_path, plot_risk, table_4_1, table_
 ROOT = Path(__file__).resolve().parents[1]
 TABLES = {
     "table4_1": {"none": "none", "shaky": "uc_sac_shaky", "laggy": "uc_sac_laggy", "twitchy": "uc_sac_twitchy"},
-    "table4_2": {"no assistance": "none", "original SAC + agreeability": "sac_agreeability",
+    "table4_2": {"no assistance": "none", "original SAC + agreeability": "sac_agreeability_laggy",
                  "user-compliant SAC": "uc_sac_laggy"},
     "fig4_7": {"risk-aware": "uc_sac_laggy", "no risk": "uc_sac_laggy_norisk"},
     "table4_3": {"no assistance": "none", "user-compliant SAC": "uc_sac_laggy", "DLAFF (sonar)": "dlaff_sonar",
