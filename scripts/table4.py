@@ -29,7 +29,10 @@ ROOT = Path(__file__).resolve().parents[1]
 TABLES = {
     "table4_1": {"none": "none", "shaky": "uc_sac_shaky", "laggy": "uc_sac_laggy", "twitchy": "uc_sac_twitchy"},
     "table4_2": {"no assistance": "none", "original SAC + agreeability": "sac_agreeability_laggy",
-                 "user-compliant SAC": "uc_sac_laggy"},
+                 "user-compliant SAC": "uc_sac_laggy",
+                 # the same two trained on the WST track itself instead of the arena (not the thesis's protocol)
+                 "original SAC + agreeability (trained on WST)": "sac_agreeability_laggy_wst",
+                 "user-compliant SAC (trained on WST)": "uc_sac_laggy_wst"},
     "fig4_7": {"risk-aware": "uc_sac_laggy", "no risk": "uc_sac_laggy_norisk"},
     "table4_3": {"no assistance": "none", "user-compliant SAC": "uc_sac_laggy", "DLAFF (sonar)": "dlaff_sonar",
                  "DLAFF (LiDAR)": "dlaff_lidar"},

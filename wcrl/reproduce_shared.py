@@ -77,7 +77,8 @@ def _per_user_table(cells: Path, rows: dict[str, str], ref: dict, keys: tuple, h
         for u in USERS:
             c = load_cell(cells, variant, u)
             got = " / ".join(fmt(c[k]) for k in keys) if c else "not run"
-            out.append(f"{got} ({' / '.join(fmt(v) for v in ref[label][u])})")
+            r = ref.get(label) or ref.get(label.split(" (")[0])  # "X (a variant)" compares with the thesis's X
+            out.append(f"{got} ({' / '.join(fmt(v) for v in r[u])})" if r else got)
         lines.append(f"| {label} | " + " | ".join(out) + " |")
     return "\n".join(lines) + "\n"
 
