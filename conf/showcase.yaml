@@ -4,7 +4,7 @@ defaults:
   - evaluate_shared
   - _self_
 
-assist: policies/uc_sac_laggy/policy.pt   # relative to the project root, or any path
+assist: policies/uc_sac_laggy_wst/policy.pt   # UC-SAC (risk-aware) trained with the laggy user on the WST track; any checkpoint path
 user: laggy                               # the simulated user: optimal | shaky | laggy | twitchy
 episodes: 5
 hydra:

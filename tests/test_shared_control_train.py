@@ -86,3 +86,28 @@ def test_showcase_writes_the_comparison(trained, tmp_path):
     assert (tmp_path / "comparison.md").read_text().count("| laggy |") == 2
     assert (tmp_path / "trajectories.png").stat().st_size > 10_000
     assert json.loads(json.dumps(summary[0]["success_rate"])) >= 0.0
+
+
+def test_export_of_an_assistive_model_matches_the_policy(trained, tmp_path):
+    """TorchScript export of a shared-control model: same deterministic action as the TorchRL policy
+    on the 17-value observations of a rollout, and the io spec names the shared-control entries."""
+    algo, _, run_dir, _ = trained
+    if algo != "uc_sac":
+        pytest.skip("one export is enough")
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    from wcrl.export import export_torchscript, load_for_export
+
+    ckpt = run_dir / "checkpoints" / "last.pt"
+    path = export_torchscript(ckpt, tmp_path / "policy.ts")
+    io = json.loads((tmp_path / "policy_io.json").read_text())
+    assert [e["key"] for e in io["observation"]["entries"]] == ["sonar", "velocity", "user_action", "risk"]
+    ts = torch.jit.load(str(path))
+    _, env, policy, _ = load_for_export(ckpt)
+    try:
+        with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+            td = env.rollout(10, policy)
+            assert td["observation"].shape[-1] == 17
+            assert torch.allclose(ts(td["observation"]), td["action"], atol=1e-5)
+    finally:
+        env.close()
