@@ -27,7 +27,9 @@ from wcrl.reproduce_shared import USERS, cell_path, plot_risk, table_4_1, table_
 
 ROOT = Path(__file__).resolve().parents[1]
 TABLES = {
-    "table4_1": {"none": "none", "shaky": "uc_sac_shaky", "laggy": "uc_sac_laggy", "twitchy": "uc_sac_twitchy"},
+    "table4_1": {"none": "none", "shaky": "uc_sac_shaky", "laggy": "uc_sac_laggy", "twitchy": "uc_sac_twitchy",
+                 # variants of the laggy model (not in the thesis's table)
+                 "laggy, no risk discount": "uc_sac_laggy_norisk", "laggy, trained on WST": "uc_sac_laggy_wst"},
     "table4_2": {"no assistance": "none", "original SAC + agreeability": "sac_agreeability_laggy",
                  "user-compliant SAC": "uc_sac_laggy",
                  # the same two trained on the WST track itself instead of the arena (not the thesis's protocol)
@@ -100,7 +102,12 @@ def main(argv=None) -> dict:
     if "fig4_7" in wanted:
         texts["fig4_7"] = table_risk(cells, TABLES["fig4_7"]["risk-aware"], TABLES["fig4_7"]["no risk"])
         plot_risk(cells, TABLES["fig4_7"]["risk-aware"], TABLES["fig4_7"]["no risk"], out / "fig4_7.png")
-    header = (f"{args.episodes} episodes per cell on the combined WST scenario (11 goals), seed {args.seed}; "
+    counts = sorted({int(json.loads(cell_path(cells, v, u).read_text())["summary"]["episodes"])
+                     for v in variants for u in USERS if cell_path(cells, v, u).exists()})
+    per_variant = ", ".join(f"{v} {json.loads(cell_path(cells, v, USERS[0]).read_text())['summary']['episodes']}"
+                            for v in variants if cell_path(cells, v, USERS[0]).exists())
+    header = (f"{'-'.join(map(str, [counts[0], counts[-1]] if len(counts) > 1 else counts))} episodes per cell "
+              f"({per_variant}) on the combined WST scenario (11 goals), seed {args.seed}; "
               "wcrl's numbers, the thesis's in brackets.\n\n")
     for name, text in texts.items():
         (out / f"{name}.md").write_text(header + text)
@@ -108,9 +115,8 @@ def main(argv=None) -> dict:
     if not wanted:
         return texts
     # the laggy user, unassisted and assisted, on one map
-    assisted = TABLES["table4_2"]["user-compliant SAC"]
     rows = []
-    for v in ("none", assisted):
+    for v in ("none", TABLES["table4_2"]["user-compliant SAC"], TABLES["table4_2"]["user-compliant SAC (trained on WST)"]):
         p = cell_path(cells, v, "laggy")
         if p.exists():
             ep = json.loads(p.read_text())["episodes"][0]
@@ -119,7 +125,7 @@ def main(argv=None) -> dict:
             rows.append(ep)
     if rows:
         draw_trajectories(compose("evaluate_shared"), rows, out / "trajectories_laggy.png",
-                          "laggy user on the combined WST scenario: unassisted vs assisted")
+                          "laggy user on the combined WST scenario: unassisted vs assisted (arena- and WST-trained)")
     return texts
 
 

@@ -61,11 +61,13 @@ def table_4_1(cells: Path, rows: dict[str, str]) -> str:
              "|---|" + "---|" * len(USERS)]
     deltas = {"none": "", "shaky": " (0.3)", "laggy": " (0.5)", "twitchy": " (1.2)"}
     for label, variant in rows.items():
+        base = label.split(",")[0]  # "laggy, a variant" compares with the thesis's laggy row
         cells_ = []
         for j, u in enumerate(USERS):
             c = load_cell(cells, variant, u)
-            cells_.append(f"{fmt(c['success_rate']) if c else 'not run'} ({fmt(TABLE_4_1[label][j])})")
-        lines.append(f"| {label}{deltas.get(label, '')} | " + " | ".join(cells_) + " |")
+            cells_.append(f"{fmt(c['success_rate']) if c else 'not run'} ({fmt(TABLE_4_1[base][j])})")
+        name = f"{base}{deltas.get(base, '')}{label[len(base):]}"
+        lines.append(f"| {name} | " + " | ".join(cells_) + " |")
     return "\n".join(lines) + "\n"
 
 
