@@ -111,3 +111,15 @@ def test_export_of_an_assistive_model_matches_the_policy(trained, tmp_path):
             assert torch.allclose(ts(td["observation"]), td["action"], atol=1e-5)
     finally:
         env.close()
+
+
+@pytest.mark.parametrize("user,delta", [("shaky", 0.3), ("laggy", 0.5), ("twitchy", 1.2), ("optimal", 0.5)])
+def test_assist_experiment_composes_per_user_target_divergence(user, delta):
+    """`-m +experiment=assist user=shaky,laggy,twitchy` (Table 4.1): each job is UC-SAC in the arena
+    on the shared-control task with the user's delta of Table 4.1 as the loss's target divergence."""
+    from omegaconf import OmegaConf
+
+    cfg = compose("train", ["+experiment=assist", f"user={user}"])
+    assert cfg.algo.name == "uc_sac" and cfg.world.name == "arena" and cfg.task.reward.mode == "shared_control"
+    assert OmegaConf.to_container(cfg, resolve=True)["algo"]["loss"]["delta"] == pytest.approx(delta)
+    assert cfg.user.name == user
