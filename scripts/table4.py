@@ -29,13 +29,15 @@ ROOT = Path(__file__).resolve().parents[1]
 TABLES = {
     "table4_1": {"none": "none", "shaky": "uc_sac_shaky", "laggy": "uc_sac_laggy", "twitchy": "uc_sac_twitchy",
                  # variants of the laggy model (not in the thesis's table)
-                 "laggy, no risk discount": "uc_sac_laggy_norisk", "laggy, trained on WST": "uc_sac_laggy_wst"},
+                 "laggy, no risk discount": "uc_sac_laggy_norisk", "laggy, trained on WST": "uc_sac_laggy_wst",
+                 "laggy, no risk discount, trained on WST": "uc_sac_laggy_norisk_wst"},
     "table4_2": {"no assistance": "none", "original SAC + agreeability": "sac_agreeability_laggy",
                  "user-compliant SAC": "uc_sac_laggy",
                  # the same two trained on the WST track itself instead of the arena (not the thesis's protocol)
                  "original SAC + agreeability (trained on WST)": "sac_agreeability_laggy_wst",
                  "user-compliant SAC (trained on WST)": "uc_sac_laggy_wst"},
     "fig4_7": {"risk-aware": "uc_sac_laggy", "no risk": "uc_sac_laggy_norisk"},
+    "fig4_7_wst": {"risk-aware": "uc_sac_laggy_wst", "no risk": "uc_sac_laggy_norisk_wst"},  # both trained on WST
     "table4_3": {"no assistance": "none", "user-compliant SAC": "uc_sac_laggy", "DLAFF (sonar)": "dlaff_sonar",
                  "DLAFF (LiDAR)": "dlaff_lidar"},
 }
@@ -99,9 +101,10 @@ def main(argv=None) -> dict:
         texts["table4_2"] = table_4_2(cells, TABLES["table4_2"])
     if "table4_3" in wanted:
         texts["table4_3"] = table_4_3(cells, TABLES["table4_3"])
-    if "fig4_7" in wanted:
-        texts["fig4_7"] = table_risk(cells, TABLES["fig4_7"]["risk-aware"], TABLES["fig4_7"]["no risk"])
-        plot_risk(cells, TABLES["fig4_7"]["risk-aware"], TABLES["fig4_7"]["no risk"], out / "fig4_7.png")
+    for fig in ("fig4_7", "fig4_7_wst"):
+        if fig in wanted:
+            texts[fig] = table_risk(cells, TABLES[fig]["risk-aware"], TABLES[fig]["no risk"])
+            plot_risk(cells, TABLES[fig]["risk-aware"], TABLES[fig]["no risk"], out / f"{fig}.png")
     counts = sorted({int(json.loads(cell_path(cells, v, u).read_text())["summary"]["episodes"])
                      for v in variants for u in USERS if cell_path(cells, v, u).exists()})
     per_variant = ", ".join(f"{v} {json.loads(cell_path(cells, v, USERS[0]).read_text())['summary']['episodes']}"
