@@ -21,6 +21,18 @@ from wcrl.models import sac_actor_critic
 LOSS_KEYS = ("loss_actor", "loss_qvalue", "loss_alpha", "alpha", "entropy")
 
 
+def twin_q_by_hand(params, obs, act):
+    """Q_i(obs, act) of the two 2-layer ReLU critics held in ``params`` (stacked), by hand: [2, B]."""
+    x = torch.cat([obs, act], -1)
+    qs = []
+    for i in range(2):
+        p = params[i]
+        h = torch.relu(x @ p["module", "0", "weight"].T + p["module", "0", "bias"])
+        h = torch.relu(h @ p["module", "2", "weight"].T + p["module", "2", "bias"])
+        qs.append((h @ p["module", "4", "weight"].T + p["module", "4", "bias"]).squeeze(-1))
+    return torch.stack(qs)
+
+
 @pytest.fixture(autouse=True)
 def one_thread():
     """One torch thread, as wcrl.train runs (train.torch_threads=1): tiny ops on a busy machine are otherwise
@@ -117,15 +129,7 @@ def test_critic_loss_by_hand():
     logp = (torch.distributions.Normal(loc, scale).log_prob(pre) - torch.log1p(-a_next.pow(2))).sum(-1)
     alpha = fast.log_alpha.exp().detach()
 
-    def q(params, obs, act):
-        x = torch.cat([obs, act], -1)
-        qs = []
-        for i in range(2):
-            p = params[i]
-            h = torch.relu(x @ p["module", "0", "weight"].T + p["module", "0", "bias"])
-            h = torch.relu(h @ p["module", "2", "weight"].T + p["module", "2", "bias"])
-            qs.append((h @ p["module", "4", "weight"].T + p["module", "4", "bias"]).squeeze(-1))
-        return torch.stack(qs)
+    q = twin_q_by_hand
 
     with torch.no_grad():
         q_next = q(fast.target_qvalue_network_params, batch["next", "observation"], a_next).min(0).values

@@ -21,6 +21,7 @@ from wcrl.config import compose
 from wcrl.losses import FastSACLoss, UserCompliantSACLoss
 from wcrl.losses.user_compliant_sac import gaussian_kl
 from wcrl.models import sac_actor_critic
+from test_fast_sac import twin_q_by_hand  # the same by-hand twin critic
 
 LOSS_KEYS = ("loss_actor", "loss_qvalue", "loss_alpha", "alpha", "entropy", "kl")
 PRIOR_KEYS = ("user_prior_loc", "user_prior_scale", "risk")
@@ -207,15 +208,7 @@ def test_critic_target_by_hand(reference):
     div = ((1 - batch["next", "risk"]) * kl).sum(-1)
     alpha = loss.log_alpha.exp().detach()
 
-    def q(params, obs, act):
-        x = torch.cat([obs, act], -1)
-        qs = []
-        for i in range(2):
-            p = params[i]
-            h = torch.relu(x @ p["module", "0", "weight"].T + p["module", "0", "bias"])
-            h = torch.relu(h @ p["module", "2", "weight"].T + p["module", "2", "bias"])
-            qs.append((h @ p["module", "4", "weight"].T + p["module", "4", "bias"]).squeeze(-1))
-        return torch.stack(qs)
+    q = twin_q_by_hand
 
     with torch.no_grad():
         q_next = q(loss.target_qvalue_network_params, batch["next", "observation"], a_next).min(0).values
