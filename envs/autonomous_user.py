@@ -49,7 +49,7 @@ def project_root() -> Path:
     return Path(wcrl.__file__).resolve().parent.parent
 
 
-def resolve_checkpoint_path(path: str | os.PathLike) -> Path:
+def resolve_checkpoint_path(path: str | os.PathLike, what: str = "user-model checkpoint") -> Path:
     """An existing file for ``path``: absolute paths as given; relative ones are tried against the
     current directory, Hydra's original working directory (when a Hydra job runs) and the project
     root (:func:`project_root`), in that order. Raises ``CheckpointError`` naming the path and the
@@ -59,7 +59,7 @@ def resolve_checkpoint_path(path: str | os.PathLike) -> Path:
     p = Path(os.path.expanduser(str(path)))
     if p.is_absolute():
         if not p.is_file():
-            raise CheckpointError(f"user-model checkpoint {str(p)!r} does not exist")
+            raise CheckpointError(f"{what} {str(p)!r} does not exist")
         return p
     bases = [Path.cwd()]
     try:
@@ -79,7 +79,7 @@ def resolve_checkpoint_path(path: str | os.PathLike) -> Path:
             return c
         if str(c) not in tried:
             tried.append(str(c))
-    raise CheckpointError(f"user-model checkpoint {str(path)!r} not found (tried {tried})")
+    raise CheckpointError(f"{what} {str(path)!r} not found (tried {tried})")
 
 
 class AutonomousUser(_SeededTransform):

@@ -17,7 +17,7 @@ from pathlib import Path
 from omegaconf import OmegaConf
 
 from wcrl.config import compose
-from wcrl.evaluate_shared import evaluate_user, user_config
+from wcrl.evaluate_shared import evaluate_user, load_user_config
 
 ROOT = Path(__file__).resolve().parents[1]
 SWEEP = {
@@ -46,7 +46,7 @@ def main(argv=None) -> dict:
             if path.exists() and not args.force:
                 s = json.loads(path.read_text())
             else:
-                user = user_config(noise)
+                user = load_user_config(noise)
                 OmegaConf.set_struct(user, False)
                 user[param] = float(level)
                 s, _ = evaluate_user(cfg, user, label=f"{noise} {param}={level:g}")

@@ -23,7 +23,7 @@ import numpy as np
 from wcrl.config import compose
 from wcrl.evaluate_shared import draw_trajectories, evaluate_user
 from wcrl.reproduce import load_manifest
-from wcrl.reproduce_shared import USERS, cell_path, plot_risk, table_4_1, table_4_2, table_4_3, table_risk
+from wcrl.reproduce_shared import USERS, cell_path, load_cell, plot_risk, table_4_1, table_4_2, table_4_3, table_risk
 
 ROOT = Path(__file__).resolve().parents[1]
 TABLES = {
@@ -105,10 +105,9 @@ def main(argv=None) -> dict:
         if fig in wanted:
             texts[fig] = table_risk(cells, TABLES[fig]["risk-aware"], TABLES[fig]["no risk"])
             plot_risk(cells, TABLES[fig]["risk-aware"], TABLES[fig]["no risk"], out / f"{fig}.png")
-    counts = sorted({int(json.loads(cell_path(cells, v, u).read_text())["summary"]["episodes"])
-                     for v in variants for u in USERS if cell_path(cells, v, u).exists()})
-    per_variant = ", ".join(f"{v} {json.loads(cell_path(cells, v, USERS[0]).read_text())['summary']['episodes']}"
-                            for v in variants if cell_path(cells, v, USERS[0]).exists())
+    summaries = {(v, u): load_cell(cells, v, u) for v in variants for u in USERS}
+    counts = sorted({int(c["episodes"]) for c in summaries.values() if c})
+    per_variant = ", ".join(f"{v} {summaries[v, USERS[0]]['episodes']}" for v in variants if summaries[v, USERS[0]])
     header = (f"{'-'.join(map(str, [counts[0], counts[-1]] if len(counts) > 1 else counts))} episodes per cell "
               f"({per_variant}) on the combined WST scenario (11 goals), seed {args.seed}; "
               "wcrl's numbers, the thesis's in brackets.\n\n")

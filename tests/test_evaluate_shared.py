@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from wcrl.config import compose
-from wcrl.evaluate_shared import _fresh, _row, evaluate_user, summarise, user_config
+from wcrl.evaluate_shared import _fresh, _row, evaluate_user, summarise, load_user_config
 from wcrl.reproduce_shared import TABLE_4_1, cell_path, table_4_1, table_4_2, table_4_3, table_risk
 
 
@@ -31,8 +31,8 @@ def test_summary_metrics_by_hand():
 
 def test_unknown_user_is_a_clear_error():
     with pytest.raises(ValueError, match="unknown simulated user 'clumsy'"):
-        user_config("clumsy")
-    assert user_config("laggy").p == 0.55
+        load_user_config("clumsy")
+    assert load_user_config("laggy").p == 0.55
 
 
 def test_tables_from_cells(tmp_path):

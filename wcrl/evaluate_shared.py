@@ -55,15 +55,25 @@ COLUMNS = ["assist", "user", "episodes", "success_rate", "crash_rate", "step_rat
            "episode_time_s", "agreeability", "reward", "full_success"]
 
 
-def user_config(name: str) -> DictConfig:
-    """``conf/user/<name>.yaml`` (a simulated user model) as a DictConfig."""
+def conf_option(group: str, name: str) -> DictConfig:
+    """``conf/<group>/<name>.yaml`` of the packaged configs, loaded as it is (no composition)."""
     import wcrl.conf
 
-    path = Path(wcrl.conf.__file__).parent / "user" / f"{name}.yaml"
-    if name == "none" or not path.exists():
-        known = sorted(p.stem for p in path.parent.glob("*.yaml") if p.stem != "none")
-        raise ValueError(f"unknown simulated user {name!r}; expected one of {known}")
+    path = Path(wcrl.conf.__file__).parent / group / f"{name}.yaml"
+    if not path.exists():
+        known = sorted(p.stem for p in path.parent.glob("*.yaml"))
+        raise ValueError(f"unknown {group} {name!r}; expected one of {known}")
     return OmegaConf.load(path)
+
+
+def load_user_config(name: str) -> DictConfig:
+    """``conf/user/<name>.yaml`` (a simulated user model) as a DictConfig."""
+    if name == "none":
+        raise ValueError("unknown simulated user 'none': shared control needs a user (optimal|shaky|laggy|twitchy)")
+    try:
+        return conf_option("user", name)
+    except ValueError as exc:
+        raise ValueError(f"unknown simulated user {name!r}; {str(exc).split('; ', 1)[1]}") from None
 
 
 def _eval_task(cfg: DictConfig, e: DictConfig) -> None:
@@ -79,7 +89,7 @@ def _eval_task(cfg: DictConfig, e: DictConfig) -> None:
 def build(cfg: DictConfig, user, num_envs: int, seed: int):
     """(env, policy, name) for ``cfg.assist`` (a checkpoint or "none") with the simulated ``user``
     (a name of ``conf/user/`` or a user config: Hydra ``_target_`` and its arguments)."""
-    user = user_config(user) if isinstance(user, str) else user
+    user = load_user_config(user) if isinstance(user, str) else user
     from wcrl.envs import user_passthrough_policy
 
     e = cfg.eval
@@ -96,7 +106,9 @@ def build(cfg: DictConfig, user, num_envs: int, seed: int):
         return _build_dlaff(cfg, user, num_envs, seed)
     from .train import make_train_env
 
-    ckpt = load_checkpoint(cfg.assist)
+    from wcrl.envs.autonomous_user import resolve_checkpoint_path
+
+    ckpt = load_checkpoint(resolve_checkpoint_path(cfg.assist, "assistive-model checkpoint"))
     pcfg = OmegaConf.create(ckpt["config"])
     OmegaConf.set_struct(pcfg, False)
     if OmegaConf.select(pcfg, "task.reward.mode") != "shared_control":
@@ -122,18 +134,16 @@ def _build_dlaff(cfg: DictConfig, user: DictConfig, num_envs: int, seed: int):
     """The DLAFF potential field (Sec. 4.5.2, Table 4.3) damping the user's command. For
     ``dlaff_lidar`` the chair also carries the front LiDAR of ``conf/sensors/lidar.yaml`` (the user
     policy and the risk keep reading the sonars)."""
-    import wcrl.conf
     from wcrl.baselines.dlaff import DLAFFModule, build_dlaff
     from wcrl.envs import make_env
 
-    conf = Path(wcrl.conf.__file__).parent
-    baseline = OmegaConf.load(conf / "baseline" / f"{cfg.assist}.yaml")
+    baseline = conf_option("baseline", str(cfg.assist))
     pcfg = OmegaConf.create(OmegaConf.to_container(cfg, resolve=False))
     OmegaConf.set_struct(pcfg, False)
     pcfg.user = user
     key = str(baseline.sensor_key)
     if key not in pcfg.sensors.range_sensors:
-        pcfg.sensors.range_sensors[key] = OmegaConf.load(conf / "sensors" / f"{key}.yaml").range_sensors[key]
+        pcfg.sensors.range_sensors[key] = conf_option("sensors", key).range_sensors[key]
     _eval_task(pcfg, cfg.eval)
     env = make_env(pcfg, seed=seed, num_envs=num_envs)
     plain = OmegaConf.to_container(pcfg, resolve=True)

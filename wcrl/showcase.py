@@ -23,15 +23,6 @@ from .evaluate_shared import COLUMNS, draw_trajectories, evaluate_user, markdown
 register_resolvers()
 
 
-def resolve_assist(path: str) -> str:
-    """A checkpoint path as given, or relative to the project root (so it works from any cwd)."""
-    p = Path(path)
-    if p.exists() or p.is_absolute():
-        return str(p)
-    root = Path(__file__).resolve().parents[1] / p
-    return str(root) if root.exists() else str(p)
-
-
 def showcase(cfg: DictConfig, out_dir: Path) -> list[dict]:
     out_dir.mkdir(parents=True, exist_ok=True)
     base = OmegaConf.create(OmegaConf.to_container(cfg, resolve=False))
@@ -39,7 +30,7 @@ def showcase(cfg: DictConfig, out_dir: Path) -> list[dict]:
     base.eval.episodes = int(cfg.episodes)
     base.eval.draw_episodes = 1
     summary, drawn = [], []
-    for label, assist in (("unassisted", "none"), ("assisted", resolve_assist(str(cfg.assist)))):
+    for label, assist in (("unassisted", "none"), ("assisted", str(cfg.assist))):
         base.assist = assist
         s, rows = evaluate_user(base, str(cfg.user))
         s["assist"] = label if assist == "none" else f"{label} ({s['assist']})"
