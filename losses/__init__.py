@@ -4,9 +4,10 @@
 (same math, same parameters and state_dict). ``UserCompliantSACLoss`` (conf/algo/uc_sac.yaml) is the
 user-compliant SAC of Ch. 4 (Sec. 4.3, Algorithm 7): the entropy term replaced by the risk-discounted
 KL from the user prior, with a dual-ascent temperature; it runs on FastSACLoss's kernel where that
-applies. The autonomous agent otherwise uses TorchRL's own ``SACLoss`` and ``DQNLoss`` unchanged.
+applies. ``FusedSoftUpdate`` is TorchRL's ``SoftUpdate`` with the Polyak step as one fused op. The autonomous agent otherwise uses TorchRL's own ``SACLoss`` and ``DQNLoss`` unchanged.
 """
 from .fast_sac import FastSACLoss
+from .target_update import FusedSoftUpdate
 from .user_compliant_sac import UserCompliantSACLoss
 
-__all__ = ["FastSACLoss", "UserCompliantSACLoss"]
+__all__ = ["FastSACLoss", "FusedSoftUpdate", "UserCompliantSACLoss"]

@@ -254,9 +254,11 @@ def _mlp_bwd(g: Tensor, x: Tensor, outs, ws, bs, act: str) -> list:
 def _ens_fwd(x: Tensor, ws, bs, act: str) -> list[Tensor]:
     """K stacked MLPs (weights ``[K, out, in]``) on one input ``x`` ``[N, in]``; outputs ``[K, N, .]``."""
     k, n = ws[0].shape[0], x.shape[0]
-    w0, b0 = ws[0].reshape(-1, ws[0].shape[-1]), bs[0].reshape(-1) if bs[0] is not None else None
-    h = _linear(x, w0, b0)  # all K first layers as one [N, K*H] matmul
-    h = h.view(n, k, -1).transpose(0, 1)  # [K, N, H], strided
+    # all K first layers as one batched matmul over the shared input (batch stride 0), straight into a
+    # contiguous [K, N, H]: one [N, K*H] matmul viewed as [K, N, H] is strided, and the next baddbmm
+    # copies a strided input first (~0.5 ms for [2, 512, 256] on one core: more than the matmul itself)
+    xk, w0t = x.expand(k, n, x.shape[-1]), ws[0].transpose(1, 2)
+    h = torch.baddbmm(bs[0].unsqueeze(1), xk, w0t) if bs[0] is not None else torch.bmm(xk, w0t)
     if len(ws) > 1:
         h = _act_(h, act)
     outs = [h]

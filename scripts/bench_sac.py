@@ -10,12 +10,14 @@ loss reads (``loss.in_keys``, as ``wcrl.train`` does). Timed:
 
   (a) wcrl + TorchRL SACLoss: the training step of ``wcrl.train`` itself (``Trainer._update``:
       TorchRL ReplayBuffer sample, loss, sum of loss_*, one backward, one Adam per parameter group
-      of ``wcrl.algos.param_groups``, TorchRL ``SoftUpdate``), loss built as ``wcrl.algos.build_sac``
-      builds it from conf/algo/sac.yaml;
-  (b) the same step with ``wcrl.losses.FastSACLoss`` (conf/algo/sac.yaml, the default; conf/algo/sac_torchrl.yaml keeps TorchRL's SACLoss);
-  (b') with ``--compile``: FastSACLoss(compile=True) too;
-  (b+) with ``--fused-adam``: (b) with ``torch.optim.Adam(..., fused=True)`` (not what wcrl.train does
-      today: shows what that change to the training step would give);
+      of ``wcrl.algos.param_groups`` (fused, ``train.fused_optimizer=true``), the target updater of
+      ``wcrl.algos.build_sac`` (``wcrl.losses.FusedSoftUpdate``: TorchRL's SoftUpdate, one fused lerp)),
+      with TorchRL's ``SACLoss`` (conf/algo/sac_torchrl.yaml);
+  (b) the same step with ``wcrl.losses.FastSACLoss`` (conf/algo/sac.yaml, the default): exactly
+      what ``python -m wcrl.train`` runs per gradient update;
+  (b1-b3) with ``--ablate``: (b) with plain Adam (``train.fused_optimizer=false``) and with TorchRL's
+      ``SoftUpdate``, one at a time and both (what each of those choices gives);
+  (b') with ``--compile``: (b) with FastSACLoss(compile=True);
   (c) Stable-Baselines3 ``SAC.train(gradient_steps=N, batch_size=256)``, MlpPolicy with
       net_arch=[256, 256] (SB3 is a benchmark-only dependency: ``pip install stable-baselines3``);
   (u) the same step as (b) with ``wcrl.losses.UserCompliantSACLoss`` (conf/algo/uc_sac.yaml:
@@ -27,7 +29,7 @@ clock (what the target is about); "per CPU-s" divides by this thread's CPU time 
 other processes on a busy machine disturb less (they still share caches and memory bandwidth).
 Targets (issues): (b) >= 1.5 x (c) in updates/s; (u) at most 15% more time per update than (b).
 
-    python scripts/bench_sac.py [--repeats 7] [--updates 200] [--warmup 30] [--compile] [--fused-adam]
+    python scripts/bench_sac.py [--repeats 7] [--updates 200] [--warmup 30] [--compile] [--ablate]
                                 [--no-sb3] [--no-uc] [--buffer 100000] [--threads 1]
 """
 from __future__ import annotations
@@ -48,14 +50,16 @@ UC_TARGET = 1.15  # max time per update of (u) / (b)
 
 
 # ------------------------------------------------------------------------------------ wcrl
-def make_wcrl(loss_cls, buffer_size: int, seed: int, adam_kwargs: dict | None = None, **loss_kwargs):
-    """Loss, optimizers, target updater and filled buffer exactly as wcrl.algos / wcrl.train set them up;
-    returns a zero-argument function doing one ``wcrl.train.Trainer._update``."""
+def make_wcrl(loss_cls, buffer_size: int, seed: int, fused_adam: bool = True, fused_update: bool = True, **loss_kwargs):
+    """Loss, optimizers, target updater and filled buffer exactly as wcrl.algos / wcrl.train set them up
+    (by default; ``fused_adam`` / ``fused_update`` False for the ablation); returns ``run(n)`` doing n
+    ``wcrl.train.Trainer._update``, and the loss."""
     from tensordict import TensorDict
     from torchrl.data import Bounded, LazyTensorStorage, ReplayBuffer
     from torchrl.objectives import SoftUpdate
 
     from wcrl.algos import param_groups
+    from wcrl.losses import FusedSoftUpdate
     from wcrl.models import sac_actor_critic
     from wcrl.train import Trainer
 
@@ -65,8 +69,8 @@ def make_wcrl(loss_cls, buffer_size: int, seed: int, adam_kwargs: dict | None = 
     loss = loss_cls(actor_network=actor, qvalue_network=qvalue, action_spec=spec, num_qvalue_nets=2,
                     loss_function="l2", alpha_init=1.0, target_entropy="auto", **loss_kwargs)
     loss.make_value_estimator(gamma=GAMMA)
-    updater = SoftUpdate(loss, tau=TAU)
-    optimizers = {name: torch.optim.Adam(params, lr=LR, **(adam_kwargs or {}))
+    updater = (FusedSoftUpdate if fused_update else SoftUpdate)(loss, tau=TAU)
+    optimizers = {name: torch.optim.Adam(params, lr=LR, fused=fused_adam)
                   for name, params in param_groups(loss).items()}
     g = torch.Generator().manual_seed(seed)
     n = buffer_size
@@ -143,7 +147,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--warmup", type=int, default=30, help="untimed updates per variant first")
     ap.add_argument("--buffer", type=int, default=100_000, help="replay buffer size (pre-filled)")
     ap.add_argument("--compile", action="store_true", help="also time FastSACLoss(compile=True)")
-    ap.add_argument("--fused-adam", action="store_true", help="also time (b) with Adam(fused=True)")
+    ap.add_argument("--ablate", action="store_true", help="also time (b) with plain Adam and/or TorchRL's SoftUpdate")
     ap.add_argument("--no-sb3", action="store_true", help="skip Stable-Baselines3 (no ratio vs. SB3)")
     ap.add_argument("--no-uc", action="store_true", help="skip the user-compliant SAC loss (u)")
     ap.add_argument("--threads", type=int, default=1)
@@ -169,9 +173,11 @@ def main(argv=None) -> dict:
         variants["(b') wcrl + FastSACLoss(compile)"], _ = make_wcrl(FastSACLoss, args.buffer, args.seed, compile=True)
         variants["(b') wcrl + FastSACLoss(compile)"](1)
         print(f"compile: first update {time.perf_counter() - t0:.1f} s")
-    if args.fused_adam:
-        variants["(b+) (b) with Adam(fused=True)"], _ = make_wcrl(FastSACLoss, args.buffer, args.seed,
-                                                               adam_kwargs={"fused": True})
+    if args.ablate:
+        variants["(b1) (b) with plain Adam"], _ = make_wcrl(FastSACLoss, args.buffer, args.seed, fused_adam=False)
+        variants["(b2) (b) with TorchRL SoftUpdate"], _ = make_wcrl(FastSACLoss, args.buffer, args.seed, fused_update=False)
+        variants["(b3) (b) with both"], _ = make_wcrl(FastSACLoss, args.buffer, args.seed, fused_adam=False,
+                                                  fused_update=False)
     sb3_key = "(c) Stable-Baselines3 SAC"
     if not args.no_sb3:
         try:

@@ -179,6 +179,41 @@ def test_soft_update_moves_target_toward_critic_and_is_used():
     assert_same(ref, fast, batch)
 
 
+def test_fused_soft_update_is_bitwise_soft_update_across_state_loads():
+    """FusedSoftUpdate (one foreach lerp) = TorchRL's SoftUpdate, also after load_state_dict and with the UC loss."""
+    from wcrl.losses import FusedSoftUpdate, UserCompliantSACLoss
+
+    for cls in (FastSACLoss, UserCompliantSACLoss):
+        torch.manual_seed(0)
+        spec = Bounded(-1.0, 1.0, shape=(2,))
+        losses = []
+        for _ in range(2):
+            actor, qvalue = sac_actor_critic(5, spec, hidden=(16, 16))
+            losses.append(cls(actor_network=actor, qvalue_network=qvalue, action_spec=spec, num_qvalue_nets=2))
+        plain, fused = losses
+        fused.load_state_dict(plain.state_dict())
+        u_plain, u_fused = SoftUpdate(plain, tau=0.05), FusedSoftUpdate(fused, tau=0.05)
+        assert isinstance(u_fused, SoftUpdate)
+        for i in range(4):
+            with torch.no_grad():
+                noise = [0.1 * torch.randn_like(p) for p in plain.qvalue_network_params.values(True, True)]
+                for p, n in zip(plain.qvalue_network_params.values(True, True), noise):
+                    p.add_(n)
+                for p, n in zip(fused.qvalue_network_params.values(True, True), noise):
+                    p.add_(n)
+            u_plain.step()
+            u_fused.step()
+            if i == 1:  # a checkpoint load between steps: the fused updater keeps updating the live tensors
+                state = plain.state_dict()
+                fused.load_state_dict(state)
+            for (k, a), b in zip(plain.target_qvalue_network_params.items(True, True),
+                                 fused.target_qvalue_network_params.values(True, True)):
+                assert torch.equal(a, b), (cls.__name__, i, k)
+        lag = sum(float((t - p).abs().sum()) for t, p in zip(plain.target_qvalue_network_params.values(True, True),
+                                                               plain.qvalue_network_params.detach().values(True, True)))
+        assert lag > 0  # the targets lag the critics (not a copy)
+
+
 def test_learns_a_tiny_regression():
     """Terminal transitions only (y = r): a few hundred updates of the wcrl training step fit the critics."""
     torch.manual_seed(0)

@@ -173,3 +173,45 @@ def test_navigation_task_last_subgoal_terminates_with_goal_reward():
         assert reached[0][0] < reached[1][0]
     finally:
         sim.close()
+
+
+def _two_scenario_world():
+    start = {"x": -2.0, "y": 0.0, "yaw_deg": 0}
+    return parse_world({
+        "name": "two", "bounds": [-3, -3, 6, 3],
+        "scenarios": [{"name": "a", "start": start, "subgoals": [[1.0, 0.0]]},
+                      {"name": "b", "start": start, "subgoals": [[2.0, 0.0]]}],
+    })
+
+
+def test_train_scenario_weights_set_how_often_each_scenario_starts():
+    """task.train_scenario_weights: training resets draw scenarios with these weights (left out: 0)."""
+    sim = WheelchairSim(_two_scenario_world())
+    try:
+        counts = {}
+        for weights in (None, {"b": 1}, {"a": 1, "b": 3}):
+            task = NavigationTask(sim, TaskConfig.from_mapping({"train_scenario_weights": weights}), RewardConfig())
+            names = []
+            for _ in range(200):
+                task.reset()
+                names.append(task.scenario.name)
+            counts[str(weights)] = names.count("b") / len(names)
+        assert 0.35 < counts["None"] < 0.65
+        assert counts["{'b': 1}"] == 1.0
+        assert 0.65 < counts["{'a': 1, 'b': 3}"] < 0.85
+    finally:
+        sim.close()
+
+
+@pytest.mark.parametrize("weights, match", [
+    ({"c": 1}, r"names \['c'\], not training scenarios of world 'two'"),
+    ({"a": -1}, "finite numbers >= 0"),
+    ({"a": 0, "b": 0}, "no scenario a positive weight"),
+])
+def test_train_scenario_weights_bad_values_are_named(weights, match):
+    sim = WheelchairSim(_two_scenario_world())
+    try:
+        with pytest.raises(ValueError, match=match):
+            NavigationTask(sim, TaskConfig.from_mapping({"train_scenario_weights": weights}), RewardConfig())
+    finally:
+        sim.close()

@@ -22,7 +22,9 @@ from tensordict.nn import TensorDictSequential
 from torchrl.data import OneHot
 from torchrl.modules import EGreedyModule, QValueActor
 from torchrl.modules.models import DuelingMlpDQNet
-from torchrl.objectives import LossModule, SoftUpdate
+from torchrl.objectives import LossModule
+
+from wcrl.losses import FusedSoftUpdate
 
 from .models import _activation, sac_actor_critic
 
@@ -62,7 +64,7 @@ def build_sac(algo: DictConfig, env) -> AlgoParts:
     loss_factory: Callable = hydra.utils.instantiate(algo.loss)
     loss = loss_factory(actor_network=actor, qvalue_network=qvalue, action_spec=action_spec)
     loss.make_value_estimator(gamma=algo.gamma)
-    updater = SoftUpdate(loss, tau=algo.tau)
+    updater = FusedSoftUpdate(loss, tau=algo.tau)  # TorchRL's SoftUpdate, one fused lerp per step
     with torch.no_grad():  # materialise any lazy layer
         actor(env.fake_tensordict().reshape(-1)[:1])
     return AlgoParts(policy=actor, eval_policy=actor, loss=loss, target_updater=updater, actor=actor)

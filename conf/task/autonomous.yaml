@@ -16,6 +16,7 @@ task:
   arena_clearance: 0.9
   eval_start_jitter: 0.0
   eval_yaw_jitter_deg: 0.0
+  train_scenario_weights: null   # {scenario: weight} for training resets; null: uniform
 reward:
   mode: autonomous
   l_d: 5.0

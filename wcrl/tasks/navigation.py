@@ -45,6 +45,9 @@ class TaskConfig:
     arena_clearance: float = 0.9  # m: start and goals this far from arena obstacles
     eval_start_jitter: float = 0.0  # m: eval resets move the scenario start by up to this (x and y)
     eval_yaw_jitter_deg: float = 0.0  # eval resets turn the start by up to this
+    # training resets draw a scenario with these relative weights ({name: weight}; None: uniform).
+    # Scenarios left out get weight 0. More Sc.2 episodes = more practice at its doors and lift.
+    train_scenario_weights: dict | None = None
 
     @classmethod
     def from_mapping(cls, cfg):
@@ -55,6 +58,14 @@ class TaskConfig:
             raise ValueError(f"unknown pose_source {out.pose_source!r}; expected 'odometry' or 'ground_truth'")
         if out.stuck_steps < 1:
             raise ValueError("stuck_steps must be >= 1")
+        if out.train_scenario_weights is not None:
+            w = {str(k): v for k, v in dict(out.train_scenario_weights).items()}
+            bad = {k: v for k, v in w.items() if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0}
+            if bad:
+                raise ValueError(f"task.train_scenario_weights must be finite numbers >= 0, got {bad}")
+            if not any(v > 0 for v in w.values()):
+                raise ValueError(f"task.train_scenario_weights gives no scenario a positive weight: {w}")
+            out.train_scenario_weights = w
         return out
 
 
@@ -84,10 +95,25 @@ class NavigationTask:
         if self.cfg.scenario is not None:
             self.world.scenario(self.cfg.scenario)  # raises with the list of names
         self._train_scenarios = [s for s in self.world.scenarios if s.train] or list(self.world.scenarios)
+        self._train_p = self._scenario_probabilities(self.cfg.train_scenario_weights)
         self.scenario: Scenario = self.world.scenarios[0]
         self.subgoals: list[tuple[float, float]] = list(self.scenario.subgoals)
         self.index = 0
         self._episodes = 0
+
+    def _scenario_probabilities(self, weights: dict | None) -> np.ndarray | None:
+        """Probabilities of the training scenarios from ``train_scenario_weights`` (None: uniform)."""
+        if weights is None or self.world.procedural is not None:
+            return None
+        names = [s.name for s in self._train_scenarios]
+        unknown = sorted(set(weights) - set(names))
+        if unknown:
+            raise ValueError(f"task.train_scenario_weights names {unknown}, not training scenarios of world "
+                             f"{self.world.name!r}; known: {names}")
+        w = np.array([float(weights.get(n, 0.0)) for n in names])
+        if w.sum() <= 0:
+            raise ValueError(f"task.train_scenario_weights gives no training scenario of {self.world.name!r} a positive weight")
+        return w / w.sum()
 
     # ------------------------------------------------------------------ resets
     def set_scenario(self, name: str | int | None) -> None:
@@ -158,7 +184,10 @@ class NavigationTask:
             scenario, pose = self._arena_episode()
             k = 0
         elif self.cfg.reset_mode == "train":
-            scenario = self._train_scenarios[int(self.rng.integers(len(self._train_scenarios)))]
+            if self._train_p is None:
+                scenario = self._train_scenarios[int(self.rng.integers(len(self._train_scenarios)))]
+            else:
+                scenario = self._train_scenarios[int(self.rng.choice(len(self._train_scenarios), p=self._train_p))]
             k = int(self.rng.integers(len(scenario.subgoals)))
             pose = self._sample_train_start(scenario, k)
         else:
