@@ -9,6 +9,12 @@ env steps, gradient updates, wall-clock, machine, the training config, the learn
 and an evaluation (wcrl.evaluate) on the training and unseen environments (``--worlds`` with no
 name: none; shared-control models are evaluated by scripts/table4.py, which adds its results to
 the provenance file). Also copies the learning curve. Registers the policy in ``policies/manifest.yaml`` under ``--variant``.
+
+    python scripts/ship_policy.py --reevaluate policies/sac_history2_wst --episodes 100 [--worlds wst_train]
+
+re-runs the stored evaluation of an already shipped policy (``eval_<world>/`` beside it, read by
+``scripts/table3_4.py`` / ``table3_5.py --from-shipped``) with more episodes and updates the
+``evaluation`` entry of its provenance file; nothing else in the provenance changes.
 """
 from __future__ import annotations
 
@@ -29,18 +35,53 @@ from wcrl.train import plot_history
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def evaluate_shipped(dest: Path, worlds: list[str], episodes: int, max_steps: int | None = None) -> dict:
+    """Evaluate ``dest/policy.pt`` on each world into ``dest/eval_<world>/``; the provenance entry."""
+    evals = {}
+    for world in worlds:
+        res = evaluate(eval_config(str(dest / "policy.pt"), world, episodes, False, max_steps=max_steps), dest / f"eval_{world}")
+        evals[world] = {"episodes": episodes, "summary": res["summary"], "latency": res["latency"]}
+    return evals
+
+
+def reevaluate(dest: Path, worlds: list[str], episodes: int, max_steps: int | None = None) -> dict:
+    """Re-run a shipped policy's evaluation and update its provenance's ``evaluation`` (other worlds kept)."""
+    prov_path = dest / "provenance.json"
+    if not (dest / "policy.pt").exists() or not prov_path.exists():
+        raise FileNotFoundError(f"{dest} is not a shipped policy (policy.pt and provenance.json expected)")
+    prov = json.loads(prov_path.read_text())
+    evals = evaluate_shipped(dest, worlds, episodes, max_steps)
+    if max_steps:
+        for e in evals.values():
+            e["max_steps"] = max_steps
+    prov.setdefault("evaluation", {}).update(evals)
+    tmp = prov_path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(prov, indent=2))
+    os.replace(tmp, prov_path)  # the old provenance stays whole until the new one is complete
+    print(json.dumps({"name": prov.get("name"), "reevaluated": worlds, "episodes": episodes}))
+    return prov
+
+
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--run", required=True)
-    ap.add_argument("--name", required=True)
+    ap.add_argument("--reevaluate", default=None, metavar="POLICY_DIR",
+                    help="re-run the evaluation of a shipped policy (policies/<name>) with --episodes, --worlds")
+    ap.add_argument("--run")
+    ap.add_argument("--name")
     ap.add_argument("--variant", default=None, help="manifest key (baseline, history2, no_imu, lidar, dqn)")
     ap.add_argument("--which", default="best.pt")
-    ap.add_argument("--command", required=True, help="the exact training command")
-    ap.add_argument("--commit", required=True, help="the commit the training run started from")
-    ap.add_argument("--wall-clock-s", type=float, required=True)
+    ap.add_argument("--command", help="the exact training command")
+    ap.add_argument("--commit", help="the commit the training run started from")
+    ap.add_argument("--wall-clock-s", type=float)
     ap.add_argument("--episodes", type=int, default=20)
     ap.add_argument("--worlds", nargs="*", default=["wst_train", "wst_unseen"])
+    ap.add_argument("--max-steps", type=int, default=None, help="episode step limit (default: the world's)")
     args = ap.parse_args(argv)
+    if args.reevaluate:
+        return reevaluate(Path(args.reevaluate), args.worlds, args.episodes, args.max_steps)
+    missing = [f"--{k.replace('_', '-')}" for k in ("run", "name", "command", "commit", "wall_clock_s") if getattr(args, k) is None]
+    if missing:
+        ap.error(f"shipping a policy needs {' '.join(missing)}")
     run = Path(args.run)
     src = run / "checkpoints" / args.which
     ckpt = load_checkpoint(src)
@@ -54,10 +95,7 @@ def main(argv=None) -> dict:
     # the learning curve from the run's full history (the run may have been stopped before its end)
     plot_history(last["history"], dest / "learning_curve.png", f"{args.name}: {last['algo']} on {cfg0.world.name} (seed {cfg0.seed})",
                  int(cfg0.train.eval_episodes))
-    evals = {}
-    for world in args.worlds:
-        res = evaluate(eval_config(str(dest / "policy.pt"), world, args.episodes, False), dest / f"eval_{world}")
-        evals[world] = res
+    evals = evaluate_shipped(dest, args.worlds, args.episodes, args.max_steps)
     cfg = OmegaConf.create(ckpt["config"])
     shared = OmegaConf.select(cfg, "task.reward.mode") == "shared_control"
     prov = {
@@ -81,7 +119,7 @@ def main(argv=None) -> dict:
                     "torch": torch.__version__, "torch_threads": int(cfg.train.torch_threads)},
         "best_eval_return": float(ckpt["best"]),
         "eval_history": last["history"]["eval"],
-        "evaluation": {w: {"episodes": args.episodes, "summary": r["summary"], "latency": r["latency"]} for w, r in evals.items()},
+        "evaluation": evals,
     }
     (dest / "provenance.json").write_text(json.dumps(prov, indent=2))
     (dest / "config.yaml").write_text(ckpt["config"])

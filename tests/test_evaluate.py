@@ -89,3 +89,29 @@ def test_table_builders(tmp_path):
     assert "50.0% (88.0%)" in t4 and "not run" in t4
     t5 = table_3_5({"baseline": [row]}, tmp_path / "t5.md")
     assert "75.0% (93.3%)" in t5 and (tmp_path / "t5.md").exists()
+
+
+def test_ship_policy_reevaluate_updates_only_the_evaluation(tiny_checkpoint, tmp_path):
+    """scripts/ship_policy.py --reevaluate: the stored evaluation is re-run with more episodes; the
+    rest of the provenance is kept, and a folder that is not a shipped policy is a clear error."""
+    import importlib.util
+    import shutil
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("ship_policy", Path(__file__).resolve().parents[1] / "scripts" / "ship_policy.py")
+    ship = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ship)
+    dest = tmp_path / "tiny"
+    dest.mkdir()
+    shutil.copy(tiny_checkpoint, dest / "policy.pt")
+    old = {"name": "tiny", "command": "python -m wcrl.train ...", "evaluation": {"wst_unseen": {"episodes": 1, "summary": []}}}
+    (dest / "provenance.json").write_text(json.dumps(old))
+    prov = ship.main(["--reevaluate", str(dest), "--worlds", "wst_train", "--episodes", "2", "--max-steps", "30"])
+    saved = json.loads((dest / "provenance.json").read_text())
+    assert json.dumps(saved) == json.dumps(prov) and saved["command"] == old["command"]
+    assert saved["evaluation"]["wst_unseen"] == old["evaluation"]["wst_unseen"]  # other worlds kept
+    new = saved["evaluation"]["wst_train"]
+    assert new["episodes"] == 2 and new["max_steps"] == 30 and [r["scenario"] for r in new["summary"]] == ["sc1", "sc2"]
+    assert json.dumps(json.loads((dest / "eval_wst_train" / "eval_summary.json").read_text())["summary"]) == json.dumps(new["summary"])
+    with pytest.raises(FileNotFoundError, match="not a shipped policy"):
+        ship.main(["--reevaluate", str(tmp_path / "nothing"), "--episodes", "1"])
