@@ -41,6 +41,8 @@ def evaluate_shipped(dest: Path, worlds: list[str], episodes: int, max_steps: in
     for world in worlds:
         res = evaluate(eval_config(str(dest / "policy.pt"), world, episodes, False, max_steps=max_steps), dest / f"eval_{world}")
         evals[world] = {"episodes": episodes, "summary": res["summary"], "latency": res["latency"]}
+        if max_steps:
+            evals[world]["max_steps"] = max_steps
     return evals
 
 
@@ -51,9 +53,6 @@ def reevaluate(dest: Path, worlds: list[str], episodes: int, max_steps: int | No
         raise FileNotFoundError(f"{dest} is not a shipped policy (policy.pt and provenance.json expected)")
     prov = json.loads(prov_path.read_text())
     evals = evaluate_shipped(dest, worlds, episodes, max_steps)
-    if max_steps:
-        for e in evals.values():
-            e["max_steps"] = max_steps
     prov.setdefault("evaluation", {}).update(evals)
     tmp = prov_path.with_suffix(".json.tmp")
     tmp.write_text(json.dumps(prov, indent=2))

@@ -110,9 +110,7 @@ class NavigationTask:
         if unknown:
             raise ValueError(f"task.train_scenario_weights names {unknown}, not training scenarios of world "
                              f"{self.world.name!r}; known: {names}")
-        w = np.array([float(weights.get(n, 0.0)) for n in names])
-        if w.sum() <= 0:
-            raise ValueError(f"task.train_scenario_weights gives no training scenario of {self.world.name!r} a positive weight")
+        w = np.array([float(weights.get(n, 0.0)) for n in names])  # > 0 somewhere: TaskConfig checked it
         return w / w.sum()
 
     # ------------------------------------------------------------------ resets
