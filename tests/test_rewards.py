@@ -215,3 +215,47 @@ def test_train_scenario_weights_bad_values_are_named(weights, match):
             NavigationTask(sim, TaskConfig.from_mapping({"train_scenario_weights": weights}), RewardConfig())
     finally:
         sim.close()
+
+
+def _three_subgoal_world():
+    return parse_world({
+        "name": "three", "bounds": [-3, -3, 9, 3],
+        "scenarios": [{"name": "a", "start": {"x": -2.0, "y": 0.0, "yaw_deg": 0},
+                       "subgoals": [[1.0, 0.0], [4.0, 0.0], [7.0, 0.0]]},
+                      {"name": "b", "start": {"x": -2.0, "y": 0.0, "yaw_deg": 0}, "subgoals": [[2.0, 0.0]]}],
+    })
+
+
+def test_train_subgoal_weights_set_which_subgoal_a_training_start_precedes():
+    """task.train_subgoal_weights: within a scenario, the subgoal a training episode starts before."""
+    sim = WheelchairSim(_three_subgoal_world())
+    try:
+        for weights, want in ((None, (0.2, 0.45)), ({"a": [0, 1, 3]}, (0.62, 0.88)), ({"a": [1, 0, 0]}, (0.0, 0.0))):
+            cfg = TaskConfig.from_mapping({"train_scenario_weights": {"a": 1}, "train_subgoal_weights": weights})
+            task = NavigationTask(sim, cfg, RewardConfig())
+            ks = []
+            for _ in range(200):
+                task.reset()
+                ks.append(task.index)
+            share = ks.count(2) / len(ks)
+            assert want[0] <= share <= want[1], (weights, share)
+            if weights and weights["a"][0] == 0:
+                assert 0 not in ks
+    finally:
+        sim.close()
+
+
+@pytest.mark.parametrize("weights, match", [
+    ({"c": [1]}, r"names 'c', not a training scenario of world 'three'"),
+    ({"a": [1, 1]}, r"has 2 weights; scenario 'a' of world 'three' has 3 subgoals"),
+    ({"a": [1, -1, 0]}, "finite numbers >= 0"),
+    ({"a": [0, 0, 0]}, "one > 0"),
+    ({"a": 3}, "must be a list of numbers"),
+])
+def test_train_subgoal_weights_bad_values_are_named(weights, match):
+    sim = WheelchairSim(_three_subgoal_world())
+    try:
+        with pytest.raises(ValueError, match=match):
+            NavigationTask(sim, TaskConfig.from_mapping({"train_subgoal_weights": weights}), RewardConfig())
+    finally:
+        sim.close()

@@ -155,6 +155,34 @@ def test_checkpoint_round_trip(algo, tmp_path):
         b.close()
 
 
+def test_min_buffer_size_holds_updates_back_after_a_resume_without_buffer(tmp_path):
+    """train.min_buffer_size: a resume that did not keep the buffer collects with the resumed policy
+    before updating again (no updates on a handful of fresh transitions)."""
+    cfg = tiny_cfg("train.total_steps=100", "train.eval_every=1000", "train.resume=null")
+    a = Trainer(cfg, tmp_path / "a")
+    try:
+        a.run()
+        assert a.updates > 0
+    finally:
+        a.close()
+    last = tmp_path / "a" / "checkpoints" / "last.pt"
+    for min_buffer, more_updates in ((None, True), (150, True), (500, False)):
+        cfg = tiny_cfg("train.total_steps=300", "train.eval_every=1000", f"train.resume={last}",
+                       f"train.min_buffer_size={'null' if min_buffer is None else min_buffer}")
+        b = Trainer(cfg, tmp_path / f"b{min_buffer}")
+        try:
+            assert len(b.buffer) == 0 and b.updates == a.updates
+            b.run()
+            assert b.step == 300
+            # 200 new transitions: updates from the first batch (null), from 150 on, or never (500)
+            n = b.updates - a.updates
+            assert (n > 0) == more_updates, (min_buffer, n)
+            if min_buffer == 150:
+                assert n < round(0.1 * 200)
+        finally:
+            b.close()
+
+
 def test_checkpoint_of_other_algo_is_refused(tmp_path):
     cfg = tiny_cfg("algo=sac", "train.resume=null")
     a = Trainer(cfg, tmp_path / "a")

@@ -227,6 +227,7 @@ class Trainer:
         frames = int(t.frames_per_batch)
         frames = max(n_envs, frames - frames % n_envs)
         init_random = max(0, int(t.init_random_steps) - self.step)
+        min_buffer = max(int(t.batch_size), int(t.get("min_buffer_size") or 0))
         collector = Collector(self.env, self.parts.policy, frames_per_batch=frames, total_frames=remaining + frames,
                               init_random_frames=init_random if init_random > 0 else None, auto_register_policy_transforms=False)
         from tqdm import tqdm
@@ -253,7 +254,7 @@ class Trainer:
                 for r in ep:
                     self.history["train"].append([self.step, r])
                 self.logger.log_scalar("train/episode_reward", float(np.mean(ep)), step=self.step)
-            if self.step >= int(t.init_random_steps) and len(self.buffer) >= int(t.batch_size):
+            if self.step >= int(t.init_random_steps) and len(self.buffer) >= min_buffer:
                 n_updates = max(1, int(round(float(t.utd_ratio) * data.numel())))
                 for _ in range(n_updates):
                     stats = self._update()

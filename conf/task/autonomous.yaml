@@ -17,6 +17,7 @@ task:
   eval_start_jitter: 0.0
   eval_yaw_jitter_deg: 0.0
   train_scenario_weights: null   # {scenario: weight} for training resets; null: uniform
+  train_subgoal_weights: null    # {scenario: [weight per subgoal]}: which subgoal a training start precedes; null: uniform
 reward:
   mode: autonomous
   l_d: 5.0

@@ -6,6 +6,8 @@ frames_per_batch: 64     # env steps per collector batch (a multiple of num_envs
 init_random_steps: 5000  # warm-up with uniform random actions
 utd_ratio: 0.25          # gradient updates per env step
 batch_size: 256
+min_buffer_size: null    # updates wait until the buffer holds this many transitions (null: batch_size);
+                         # set it when resuming without the saved buffer (collect with the resumed policy first)
 buffer_size: 1000000
 grad_clip: null
 eval_every: 25000

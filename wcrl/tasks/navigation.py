@@ -48,6 +48,9 @@ class TaskConfig:
     # training resets draw a scenario with these relative weights ({name: weight}; None: uniform).
     # Scenarios left out get weight 0. More Sc.2 episodes = more practice at its doors and lift.
     train_scenario_weights: dict | None = None
+    # and, within a scenario, the subgoal an episode starts before ({name: [one weight per
+    # subgoal]}; scenarios left out: uniform). E.g. {sc2: [4, 1, 1, 3, 1]}: more door and lift starts.
+    train_subgoal_weights: dict | None = None
 
     @classmethod
     def from_mapping(cls, cfg):
@@ -66,6 +69,17 @@ class TaskConfig:
             if not any(v > 0 for v in w.values()):
                 raise ValueError(f"task.train_scenario_weights gives no scenario a positive weight: {w}")
             out.train_scenario_weights = w
+        if out.train_subgoal_weights is not None:
+            sw = {}
+            for name, ws in dict(out.train_subgoal_weights).items():
+                try:
+                    ws = [float(v) for v in ws]
+                except (TypeError, ValueError):
+                    raise ValueError(f"task.train_subgoal_weights[{name!r}] must be a list of numbers (one per subgoal), got {ws!r}") from None
+                if not ws or any(not math.isfinite(v) or v < 0 for v in ws) or not any(v > 0 for v in ws):
+                    raise ValueError(f"task.train_subgoal_weights[{name!r}] must be finite numbers >= 0, one > 0, got {ws}")
+                sw[str(name)] = ws
+            out.train_subgoal_weights = sw
         return out
 
 
@@ -96,6 +110,7 @@ class NavigationTask:
             self.world.scenario(self.cfg.scenario)  # raises with the list of names
         self._train_scenarios = [s for s in self.world.scenarios if s.train] or list(self.world.scenarios)
         self._train_p = self._scenario_probabilities(self.cfg.train_scenario_weights)
+        self._subgoal_p = self._subgoal_probabilities(self.cfg.train_subgoal_weights)
         self.scenario: Scenario = self.world.scenarios[0]
         self.subgoals: list[tuple[float, float]] = list(self.scenario.subgoals)
         self.index = 0
@@ -112,6 +127,24 @@ class NavigationTask:
                              f"{self.world.name!r}; known: {names}")
         w = np.array([float(weights.get(n, 0.0)) for n in names])  # > 0 somewhere: TaskConfig checked it
         return w / w.sum()
+
+    def _subgoal_probabilities(self, weights: dict | None) -> dict[str, np.ndarray]:
+        """Per-scenario probabilities of the subgoal a training episode starts before
+        (``train_subgoal_weights``; scenarios not named: uniform)."""
+        if not weights or self.world.procedural is not None:
+            return {}
+        by_name = {s.name: s for s in self._train_scenarios}
+        out = {}
+        for name, w in weights.items():
+            if name not in by_name:
+                raise ValueError(f"task.train_subgoal_weights names {name!r}, not a training scenario of world "
+                                 f"{self.world.name!r}; known: {sorted(by_name)}")
+            n = len(by_name[name].subgoals)
+            if len(w) != n:
+                raise ValueError(f"task.train_subgoal_weights[{name!r}] has {len(w)} weights; scenario {name!r} "
+                                 f"of world {self.world.name!r} has {n} subgoals")
+            out[name] = np.asarray(w) / float(np.sum(w))
+        return out
 
     # ------------------------------------------------------------------ resets
     def set_scenario(self, name: str | int | None) -> None:
@@ -186,7 +219,11 @@ class NavigationTask:
                 scenario = self._train_scenarios[int(self.rng.integers(len(self._train_scenarios)))]
             else:
                 scenario = self._train_scenarios[int(self.rng.choice(len(self._train_scenarios), p=self._train_p))]
-            k = int(self.rng.integers(len(scenario.subgoals)))
+            p = self._subgoal_p.get(scenario.name)
+            if p is None:
+                k = int(self.rng.integers(len(scenario.subgoals)))
+            else:
+                k = int(self.rng.choice(len(scenario.subgoals), p=p))
             pose = self._sample_train_start(scenario, k)
         else:
             scenario = self.world.scenario(self.cfg.scenario) if self.cfg.scenario else self.world.scenarios[0]
