@@ -152,9 +152,13 @@ def main(argv=None) -> dict:
     ap.add_argument("--no-uc", action="store_true", help="skip the user-compliant SAC loss (u)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--matmul-precision", choices=("highest", "high", "medium"), default="highest",
+                    help="torch.set_float32_matmul_precision for every variant, SB3 included (train.matmul_precision); "
+                         "medium: bf16 matmuls (AMX / AVX-512 BF16 CPUs), fp32 accumulation")
     args = ap.parse_args(argv)
 
     torch.set_num_threads(args.threads)
+    torch.set_float32_matmul_precision(args.matmul_precision)
     warnings.filterwarnings("ignore", category=UserWarning)
     from torchrl.objectives import SACLoss
 
@@ -189,8 +193,9 @@ def main(argv=None) -> dict:
             n_sb3 = _n_params(model.actor) + _n_params(model.critic) + 1
             print(f"trainable parameters: wcrl {n_wcrl}, SB3 {n_sb3}")
     torch.set_num_threads(args.threads)  # in case an import changed it
-    print(f"torch {torch.__version__}, {torch.get_num_threads()} thread(s); batch {BATCH}, {args.updates} updates x "
-          f"{args.repeats} interleaved rounds per variant")
+    print(f"torch {torch.__version__}, {torch.get_num_threads()} thread(s), float32 matmul precision "
+          f"{torch.get_float32_matmul_precision()}; batch {BATCH}, {args.updates} updates x {args.repeats} interleaved "
+          f"rounds per variant")
 
     for run in variants.values():
         run(args.warmup)

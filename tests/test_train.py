@@ -183,6 +183,22 @@ def test_min_buffer_size_holds_updates_back_after_a_resume_without_buffer(tmp_pa
             b.close()
 
 
+def test_matmul_precision_is_set_and_checked(tmp_path):
+    """train.matmul_precision sets torch's float32 matmul precision for the run; unknown values are named."""
+    try:
+        b = Trainer(tiny_cfg("train.matmul_precision=medium", "train.resume=null"), tmp_path / "m")
+        try:
+            assert torch.get_float32_matmul_precision() == "medium"
+        finally:
+            b.close()
+        with pytest.raises(ValueError, match=r"unknown train.matmul_precision 'bf16'"):
+            Trainer(tiny_cfg("train.matmul_precision=bf16", "train.resume=null"), tmp_path / "x")
+        Trainer(tiny_cfg("train.resume=null"), tmp_path / "h").close()
+        assert torch.get_float32_matmul_precision() == "highest"
+    finally:
+        torch.set_float32_matmul_precision("highest")
+
+
 def test_checkpoint_of_other_algo_is_refused(tmp_path):
     cfg = tiny_cfg("algo=sac", "train.resume=null")
     a = Trainer(cfg, tmp_path / "a")

@@ -99,6 +99,11 @@ def make_logger(cfg: DictConfig, log_dir: Path):
     return hydra.utils.instantiate(cfg.logger, exp_name=f"{cfg.algo.name}_seed{cfg.seed}", **{key: str(log_dir)})
 
 
+# torch.set_float32_matmul_precision: highest = fp32 matmuls (PyTorch's default); medium lets the CPU
+# (oneDNN on AMX / AVX-512 BF16) or GPU multiply in bf16 with fp32 accumulation (scripts/bench_sac.py)
+MATMUL_PRECISIONS = ("highest", "high", "medium")
+
+
 def _is_loss(key: str) -> bool:
     """Loss entries to add up: TorchRL names them ``loss_*`` (SAC) or ``loss`` (DQN)."""
     return key == "loss" or key.startswith("loss_")
@@ -111,6 +116,10 @@ class Trainer:
         self.cfg, self.run_dir = cfg, Path(run_dir)
         t = cfg.train
         torch.set_num_threads(int(t.torch_threads))
+        precision = str(t.get("matmul_precision", "highest"))
+        if precision not in MATMUL_PRECISIONS:
+            raise ValueError(f"unknown train.matmul_precision {precision!r}; expected one of {MATMUL_PRECISIONS}")
+        torch.set_float32_matmul_precision(precision)
         seed = int(cfg.seed)
         torch.manual_seed(seed)
         np.random.seed(seed)

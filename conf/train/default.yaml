@@ -16,5 +16,7 @@ checkpoint_every: 25000
 save_buffer: false       # also checkpoint the replay buffer (large: ~200 B per transition)
 resume: auto             # auto: continue from checkpoints/last.pt of the run dir; or a path; or null
 torch_threads: 1
+matmul_precision: highest  # torch.set_float32_matmul_precision: highest (fp32) | high | medium (bf16 matmuls on
+                           # AMX / AVX-512 BF16 CPUs: ~1.4 x updates/s in scripts/bench_sac.py; not the default)
 fused_optimizer: true   # one fused Adam kernel per parameter group (scripts/bench_sac.py: ~+8 % updates/s)
 progress_bar: true
