@@ -199,6 +199,30 @@ def test_matmul_precision_is_set_and_checked(tmp_path):
         torch.set_float32_matmul_precision("highest")
 
 
+def test_precision_check_script_on_a_saved_buffer(tmp_path):
+    """scripts/precision_check.py: bf16 vs fp32 gradients on a run's state and buffer (run folder untouched)."""
+    import importlib.util
+    cfg = tiny_cfg("train.total_steps=100", "train.eval_every=1000", "train.resume=null", "train.save_buffer=true")
+    a = Trainer(cfg, tmp_path / "a")
+    try:
+        a.run()
+    finally:
+        a.close()
+    ck = tmp_path / "a" / "checkpoints"
+    before = sorted((p.name, p.stat().st_mtime_ns) for p in ck.rglob("*"))
+    spec = importlib.util.spec_from_file_location("precision_check", ROOT / "scripts" / "precision_check.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out = mod.main([str(ck), "--pairs", "2"])
+    assert set(out) == {"log_alpha", "actor_network_params", "qvalue_network_params"}
+    for rel_err, cos, _, _ in out.values():
+        assert 0 <= rel_err < 1 and cos > 0.5
+    assert torch.get_float32_matmul_precision() == "highest"
+    assert sorted((p.name, p.stat().st_mtime_ns) for p in ck.rglob("*")) == before
+    with pytest.raises(SystemExit, match="needs last.pt and buffer"):
+        mod.main([str(tmp_path)])
+
+
 def test_checkpoint_of_other_algo_is_refused(tmp_path):
     cfg = tiny_cfg("algo=sac", "train.resume=null")
     a = Trainer(cfg, tmp_path / "a")
