@@ -223,6 +223,45 @@ def test_precision_check_script_on_a_saved_buffer(tmp_path):
         mod.main([str(tmp_path)])
 
 
+def test_eval_scenarios_evaluate_whole_scenarios_from_their_starts(tmp_path):
+    """train.eval_scenarios: the in-training evaluation runs these scenarios from their (jittered) starts,
+    in turn; unknown names are a clear error."""
+    tr = Trainer(tiny_cfg("train.resume=null", "train.eval_scenarios=[sc2,sc1]"), tmp_path / "e")
+    try:
+        task = tr.eval_env.base_env.task
+        assert task.cfg.reset_mode == "eval" and task.cfg.eval_start_jitter == 0.1
+        seen = []
+        orig = task.reset
+
+        def spy():
+            reading = orig()
+            seen.append((task.scenario.name, task.index, reading["true_pose"][:2].copy()))
+            return reading
+
+        task.reset = spy
+        ev = evaluate_policy(tr.eval_env, tr.parts.eval_policy, 3, 0, tr.eval_scenarios)
+        assert set(ev) == {"return", "success", "crash", "length"}
+        names = [n for n, _, _ in seen]
+        assert names[:3] == ["sc2", "sc1", "sc2"] and all(k == 0 for _, k, _ in seen)
+        world = tr.eval_env.base_env.world
+        for name, _, xy in seen[:3]:
+            start = world.scenario(name).start
+            assert abs(xy[0] - start.x) <= 0.11 and abs(xy[1] - start.y) <= 0.11
+    finally:
+        tr.close()
+    assert tr_default_is_training_resets(tmp_path)
+    with pytest.raises(ValueError, match=r"train.eval_scenarios: world 'wst_train' has no scenario 'sc9'"):
+        Trainer(tiny_cfg("train.resume=null", "train.eval_scenarios=[sc9]"), tmp_path / "x")
+
+
+def tr_default_is_training_resets(tmp_path) -> bool:
+    tr = Trainer(tiny_cfg("train.resume=null"), tmp_path / "d")
+    try:
+        return tr.eval_scenarios is None and tr.eval_env.base_env.task.cfg.reset_mode == "train"
+    finally:
+        tr.close()
+
+
 def test_checkpoint_of_other_algo_is_refused(tmp_path):
     cfg = tiny_cfg("algo=sac", "train.resume=null")
     a = Trainer(cfg, tmp_path / "a")

@@ -18,6 +18,7 @@ replay buffer. Episodes in flight at the kill restart from a reset.
 """
 from __future__ import annotations
 
+import copy
 import json
 import math
 import random
@@ -27,7 +28,7 @@ from pathlib import Path
 import hydra
 import numpy as np
 import torch
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, ReplayBuffer
 from torchrl.envs import Compose, RewardSum, StepCounter
@@ -64,13 +65,18 @@ def seeded_transforms(env) -> list:
     return [t for t in _transforms(env.transform) if isinstance(getattr(t, "generator", None), torch.Generator)]
 
 
-def evaluate_policy(env, policy, episodes: int, seed: int) -> dict[str, float]:
-    """Mean return, success (all subgoals reached) and crash rate of ``episodes`` deterministic runs."""
+def evaluate_policy(env, policy, episodes: int, seed: int, scenarios: list[str] | None = None) -> dict[str, float]:
+    """Mean return, success (all subgoals reached) and crash rate of ``episodes`` deterministic runs.
+
+    ``scenarios``: run these whole scenarios from their starts, in turn (episode i runs
+    ``scenarios[i % len]``; the env must reset in ``eval`` mode); None: whatever the env's resets give."""
     env.set_seed(seed)
     returns, successes, crashes, lengths = [], [], [], []
     max_steps = env.base_env.task.max_steps
     with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
-        for _ in range(episodes):
+        for i in range(episodes):
+            if scenarios:
+                env.base_env.set_scenario(scenarios[i % len(scenarios)])
             td = env.rollout(max_steps, policy, break_when_any_done=True)
             nxt = td["next"]
             returns.append(float(nxt["reward"].sum()))
@@ -81,6 +87,23 @@ def evaluate_policy(env, policy, episodes: int, seed: int) -> dict[str, float]:
             lengths.append(td.shape[-1])
     return {"return": float(np.mean(returns)), "success": float(np.mean(successes)), "crash": float(np.mean(crashes)),
             "length": float(np.mean(lengths))}
+
+
+def eval_env_config(cfg: DictConfig) -> DictConfig:
+    """The config of the in-training evaluation env: ``cfg`` itself, or, with ``train.eval_scenarios``,
+    resets from the scenario starts (``task.reset_mode=eval``) with ``train.eval_start_jitter`` /
+    ``train.eval_yaw_jitter_deg`` (the tables' 0.1 m / 5 deg by default) so that the episodes differ."""
+    names = OmegaConf.select(cfg, "train.eval_scenarios", default=None)
+    if not names:
+        return cfg
+    if isinstance(names, str) or not all(isinstance(n, str) for n in names):
+        raise ValueError(f"train.eval_scenarios must be a list of scenario names, got {names!r}")
+    out = copy.deepcopy(cfg)
+    with open_dict(out):
+        out.task.task.reset_mode = "eval"
+        out.task.task.eval_start_jitter = float(OmegaConf.select(cfg, "train.eval_start_jitter", default=0.1))
+        out.task.task.eval_yaw_jitter_deg = float(OmegaConf.select(cfg, "train.eval_yaw_jitter_deg", default=5.0))
+    return out
 
 
 def make_logger(cfg: DictConfig, log_dir: Path):
@@ -125,7 +148,19 @@ class Trainer:
         np.random.seed(seed)
         random.seed(seed)
         self.env = make_train_env(cfg, int(t.num_envs), seed)
-        self.eval_env = make_train_env(cfg, None, seed + 10_000)
+        self.eval_scenarios = list(t.get("eval_scenarios") or []) or None
+        self.eval_env = make_train_env(eval_env_config(cfg), None, seed + 10_000)
+        if self.eval_scenarios:
+            world = self.eval_env.base_env.world
+            if world.procedural is not None:
+                self.close()
+                raise ValueError(f"train.eval_scenarios: world {world.name!r} is a procedural arena without scenarios")
+            for name in self.eval_scenarios:
+                try:
+                    world.scenario(name)
+                except KeyError as exc:
+                    self.close()
+                    raise ValueError(f"train.eval_scenarios: {exc.args[0]}") from None
         builder = hydra.utils.get_method(cfg.algo.builder)
         self.parts: AlgoParts = builder(cfg.algo, self.env)
         self.loss = self.parts.loss
@@ -269,7 +304,8 @@ class Trainer:
                     stats = self._update()
                 collector.update_policy_weights_()
             if self.step >= next_eval or self.step >= total:
-                ev = evaluate_policy(self.eval_env, self.parts.eval_policy, int(t.eval_episodes), int(self.cfg.seed) + 10_000)
+                ev = evaluate_policy(self.eval_env, self.parts.eval_policy, int(t.eval_episodes), int(self.cfg.seed) + 10_000,
+                                     self.eval_scenarios)
                 self.history["eval"].append([self.step, ev["return"], ev["success"], ev["crash"]])
                 for k, v in ev.items():
                     self.logger.log_scalar(f"eval/{k}", v, step=self.step)

@@ -12,6 +12,10 @@ buffer_size: 1000000
 grad_clip: null
 eval_every: 25000
 eval_episodes: 5
+eval_scenarios: null     # null: evaluate on training resets (random scenario, subgoal and start pose); a list,
+                         # e.g. [sc1, sc2]: whole scenarios from their starts in turn (what best.pt is chosen on)
+eval_start_jitter: 0.1   # m, with eval_scenarios: start jitter of those episodes (as the tables)
+eval_yaw_jitter_deg: 5.0
 checkpoint_every: 25000
 save_buffer: false       # also checkpoint the replay buffer (large: ~200 B per transition)
 resume: auto             # auto: continue from checkpoints/last.pt of the run dir; or a path; or null
