@@ -46,6 +46,14 @@ def evaluate_shipped(dest: Path, worlds: list[str], episodes: int, max_steps: in
     return evals
 
 
+def write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to a temp file beside ``path`` and rename it over ``path``: a kill mid-write
+    leaves the old file whole."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
 def reevaluate(dest: Path, worlds: list[str], episodes: int, max_steps: int | None = None) -> dict:
     """Re-run a shipped policy's evaluation and update its provenance's ``evaluation`` (other worlds kept)."""
     prov_path = dest / "provenance.json"
@@ -54,9 +62,7 @@ def reevaluate(dest: Path, worlds: list[str], episodes: int, max_steps: int | No
     prov = json.loads(prov_path.read_text())
     evals = evaluate_shipped(dest, worlds, episodes, max_steps)
     prov.setdefault("evaluation", {}).update(evals)
-    tmp = prov_path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(prov, indent=2))
-    os.replace(tmp, prov_path)  # the old provenance stays whole until the new one is complete
+    write_atomic(prov_path, json.dumps(prov, indent=2))  # the old provenance stays whole until the new one is complete
     print(json.dumps({"name": prov.get("name"), "reevaluated": worlds, "episodes": episodes}))
     return prov
 
@@ -115,18 +121,19 @@ def main(argv=None) -> dict:
         "run_updates": int(last["updates"]),
         "wall_clock_s": args.wall_clock_s,
         "machine": {"platform": platform.platform(), "processor": platform.processor(), "cpus": os.cpu_count(),
-                    "torch": torch.__version__, "torch_threads": int(cfg.train.torch_threads)},
+                    "torch": torch.__version__, "torch_threads": int(cfg.train.torch_threads),
+                    "matmul_precision": str(OmegaConf.select(cfg, "train.matmul_precision", default="highest"))},
         "best_eval_return": float(ckpt["best"]),
         "eval_history": last["history"]["eval"],
         "evaluation": evals,
     }
-    (dest / "provenance.json").write_text(json.dumps(prov, indent=2))
-    (dest / "config.yaml").write_text(ckpt["config"])
+    write_atomic(dest / "provenance.json", json.dumps(prov, indent=2))
+    write_atomic(dest / "config.yaml", ckpt["config"])
     if args.variant:
         man = ROOT / "policies" / "manifest.yaml"
         entries = OmegaConf.to_container(OmegaConf.load(man)) if man.exists() else {}
         entries[args.variant] = str((dest / "policy.pt").relative_to(ROOT))
-        man.write_text(OmegaConf.to_yaml(OmegaConf.create(entries)))
+        write_atomic(man, OmegaConf.to_yaml(OmegaConf.create(entries)))
     print(json.dumps({k: prov[k] for k in ("name", "checkpoint_env_steps", "wall_clock_s")}))
     return prov
 
