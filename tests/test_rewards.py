@@ -259,3 +259,25 @@ def test_train_subgoal_weights_bad_values_are_named(weights, match):
             NavigationTask(sim, TaskConfig.from_mapping({"train_subgoal_weights": weights}), RewardConfig())
     finally:
         sim.close()
+
+
+def test_train_scenario_start_p_starts_training_episodes_at_the_scenario_start():
+    """task.train_scenario_start_p: that share of training episodes starts at the scenario's start pose
+    (moved by the eval jitter), first subgoal; out-of-range values are named."""
+    sim = WheelchairSim(_three_subgoal_world())
+    try:
+        for p, lo, hi in ((0.0, 0.0, 0.12), (0.5, 0.35, 0.65), (1.0, 1.0, 1.0)):
+            cfg = TaskConfig.from_mapping({"train_scenario_start_p": p, "eval_start_jitter": 0.05})
+            task = NavigationTask(sim, cfg, RewardConfig())
+            at_start = 0
+            for _ in range(100):
+                reading = task.reset()
+                x, y = reading["true_pose"][:2]
+                start = task.scenario.start
+                if task.index == 0 and abs(x - start.x) <= 0.051 and abs(y - start.y) <= 0.051:
+                    at_start += 1
+            assert lo <= at_start / 100 <= hi, (p, at_start)
+        with pytest.raises(ValueError, match=r"train_scenario_start_p must be a probability in \[0, 1\], got 1.5"):
+            TaskConfig.from_mapping({"train_scenario_start_p": 1.5})
+    finally:
+        sim.close()

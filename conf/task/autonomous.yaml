@@ -18,6 +18,7 @@ task:
   eval_yaw_jitter_deg: 0.0
   train_scenario_weights: null   # {scenario: weight} for training resets; null: uniform
   train_subgoal_weights: null    # {scenario: [weight per subgoal]}: which subgoal a training start precedes; null: uniform
+  train_scenario_start_p: 0.0    # probability that a training episode starts at its scenario's start (as evaluation does)
 reward:
   mode: autonomous
   l_d: 5.0

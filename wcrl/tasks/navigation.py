@@ -51,6 +51,9 @@ class TaskConfig:
     # and, within a scenario, the subgoal an episode starts before ({name: [one weight per
     # subgoal]}; scenarios left out: uniform). E.g. {sc2: [4, 1, 1, 3, 1]}: more door and lift starts.
     train_subgoal_weights: dict | None = None
+    # probability that a training episode starts as an evaluation episode does instead: at the
+    # scenario's start pose (moved by eval_start_jitter / eval_yaw_jitter_deg), first subgoal
+    train_scenario_start_p: float = 0.0
 
     @classmethod
     def from_mapping(cls, cfg):
@@ -69,6 +72,8 @@ class TaskConfig:
             if not any(v > 0 for v in w.values()):
                 raise ValueError(f"task.train_scenario_weights gives no scenario a positive weight: {w}")
             out.train_scenario_weights = w
+        if not (isinstance(out.train_scenario_start_p, (int, float)) and 0.0 <= out.train_scenario_start_p <= 1.0):
+            raise ValueError(f"task.train_scenario_start_p must be a probability in [0, 1], got {out.train_scenario_start_p!r}")
         if out.train_subgoal_weights is not None:
             sw = {}
             for name, ws in dict(out.train_subgoal_weights).items():
@@ -219,12 +224,15 @@ class NavigationTask:
                 scenario = self._train_scenarios[int(self.rng.integers(len(self._train_scenarios)))]
             else:
                 scenario = self._train_scenarios[int(self.rng.choice(len(self._train_scenarios), p=self._train_p))]
-            p = self._subgoal_p.get(scenario.name)
-            if p is None:
-                k = int(self.rng.integers(len(scenario.subgoals)))
+            if self.cfg.train_scenario_start_p > 0 and self.rng.random() < self.cfg.train_scenario_start_p:
+                k, pose = 0, self._jittered(scenario.start)
             else:
-                k = int(self.rng.choice(len(scenario.subgoals), p=p))
-            pose = self._sample_train_start(scenario, k)
+                p = self._subgoal_p.get(scenario.name)
+                if p is None:
+                    k = int(self.rng.integers(len(scenario.subgoals)))
+                else:
+                    k = int(self.rng.choice(len(scenario.subgoals), p=p))
+                pose = self._sample_train_start(scenario, k)
         else:
             scenario = self.world.scenario(self.cfg.scenario) if self.cfg.scenario else self.world.scenarios[0]
             k, pose = 0, self._jittered(scenario.start)
