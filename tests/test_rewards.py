@@ -281,3 +281,25 @@ def test_train_scenario_start_p_starts_training_episodes_at_the_scenario_start()
             TaskConfig.from_mapping({"train_scenario_start_p": 1.5})
     finally:
         sim.close()
+
+
+def test_reward_budget_script_splits_the_scripted_episode_reward():
+    """scripts/reward_budget.py: the terms of the scripted driver's Sc.2 episode add up to the env's
+    episode reward, for the config's constants and (linearly) for the grid's."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("reward_budget", Path(__file__).resolve().parents[1] / "scripts" / "reward_budget.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out = mod.main(["--scenarios", "sc2", "--grid", "5,1", "1,0.25"])["sc2"]
+    b, row = out["budget"], out["row"]
+    assert row["end"] == "success" and row["goals_reached"] == 5
+    assert abs(b["total"] - row["reward"]) < 0.01  # the row rounds to 2 decimals
+    assert abs(sum(v for k, v in b.items() if k != "total") - b["total"]) < 1e-6
+    assert b["stall"] < 0 and b["danger"] < 0 and b["goals"] == 500.0 and b["crash"] == 0.0
+    assert abs(out["grid"][(5.0, 1.0)] - b["total"]) < 1e-6  # the config's own constants
+    # l_d and l_s scale their terms only
+    assert abs(out["grid"][(1.0, 0.25)] - (b["total"] - 0.8 * (b["progress"] + b["stall"]) - 0.75 * b["danger"])) < 1e-6
+    with pytest.raises(SystemExit, match="l_d,l_s pairs"):
+        mod.main(["--scenarios", "sc2", "--grid", "5"])
