@@ -12,7 +12,10 @@ Errata and choices (each constant here is configuration, ``conf/task/*.yaml``):
   and the 90 cm door (0.13 m side clearance) a crash. Crash itself is the bumper or any range
   below ``crash_range`` (see :class:`~wcrl.tasks.navigation.TaskConfig`).
 - l_d, l_s, l_g are not given: l_d = 5 makes full-speed progress (+0.17 per step) outweigh the
-  time penalty; l_s = l_g = 1.
+  time penalty; l_s = l_g = 1. ``scripts/reward_budget.py`` splits the scripted driver's episode
+  reward into these terms: with these defaults a perfect Sc.2 scores -551 (stall -599, danger
+  -347: its turns in place and 1 m corridors), below a crash at its start, while the thesis's
+  agent scored +297.9 there (Table 3.5); ``alpha = -0.05, l_s = 0.25`` gives +188 (Sc.1 510).
 """
 from __future__ import annotations
 
