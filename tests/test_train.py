@@ -240,7 +240,8 @@ def test_eval_scenarios_evaluate_whole_scenarios_from_their_starts(tmp_path):
 
         task.reset = spy
         ev = evaluate_policy(tr.eval_env, tr.parts.eval_policy, 3, 0, tr.eval_scenarios)
-        assert set(ev) == {"return", "success", "crash", "length"}
+        assert set(ev) == {"return", "success", "crash", "length", "success_sc1", "success_sc2", "goals_sc1", "goals_sc2"}
+        assert all(0.0 <= ev[k] <= 1.0 for k in ev if k.startswith(("success", "goals")))
         names = [n for n, _, _ in seen]
         assert names[:3] == ["sc2", "sc1", "sc2"] and all(k == 0 for _, k, _ in seen)
         world = tr.eval_env.base_env.world

@@ -72,6 +72,7 @@ def evaluate_policy(env, policy, episodes: int, seed: int, scenarios: list[str] 
     ``scenarios[i % len]``; the env must reset in ``eval`` mode); None: whatever the env's resets give."""
     env.set_seed(seed)
     returns, successes, crashes, lengths = [], [], [], []
+    per_scenario: dict[str, list[tuple[float, float]]] = {}
     max_steps = env.base_env.task.max_steps
     with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
         for i in range(episodes):
@@ -82,11 +83,18 @@ def evaluate_policy(env, policy, episodes: int, seed: int, scenarios: list[str] 
             returns.append(float(nxt["reward"].sum()))
             last = nxt[-1]
             crashes.append(float(last["crash"].any()))
-            successes.append(float(bool(last["terminated"].any()) and not bool(last["crash"].any()) and
-                                   int(last["subgoal_index"]) >= len(env.base_env.task.subgoals)))
+            n_goals = len(env.base_env.task.subgoals)
+            reached = int(last["subgoal_index"])
+            successes.append(float(bool(last["terminated"].any()) and not bool(last["crash"].any()) and reached >= n_goals))
             lengths.append(td.shape[-1])
-    return {"return": float(np.mean(returns)), "success": float(np.mean(successes)), "crash": float(np.mean(crashes)),
-            "length": float(np.mean(lengths))}
+            if scenarios:
+                per_scenario.setdefault(scenarios[i % len(scenarios)], []).append((successes[-1], min(reached, n_goals) / n_goals))
+    out = {"return": float(np.mean(returns)), "success": float(np.mean(successes)), "crash": float(np.mean(crashes)),
+           "length": float(np.mean(lengths))}
+    for name, rows in per_scenario.items():  # with scenarios: full and goal success of each
+        out[f"success_{name}"] = float(np.mean([r[0] for r in rows]))
+        out[f"goals_{name}"] = float(np.mean([r[1] for r in rows]))
+    return out
 
 
 def eval_env_config(cfg: DictConfig) -> DictConfig:
