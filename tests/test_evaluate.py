@@ -115,3 +115,20 @@ def test_ship_policy_reevaluate_updates_only_the_evaluation(tiny_checkpoint, tmp
     assert json.dumps(json.loads((dest / "eval_wst_train" / "eval_summary.json").read_text())["summary"]) == json.dumps(new["summary"])
     with pytest.raises(FileNotFoundError, match="not a shipped policy"):
         ship.main(["--reevaluate", str(tmp_path / "nothing"), "--episodes", "1"])
+
+
+def test_segment_success_script(tiny_checkpoint):
+    """scripts/segment_success.py: one row per subgoal of the scenario, rates that add up to 1, the
+    training starts forced to that subgoal; a scenario without training starts is refused."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("segment_success", Path(__file__).resolve().parents[1] / "scripts" / "segment_success.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    rows = mod.main([str(tiny_checkpoint), "--scenario", "sc2", "--episodes", "2", "--max-steps", "15"])
+    assert [r["subgoal"] for r in rows] == [0, 1, 2, 3, 4] and [r["task"] for r in rows] == [7, 8, 9, 10, 11]
+    for r in rows:
+        assert abs(r["reached"] + r["crash"] + r["other"] - 1.0) < 1e-9 and r["episodes"] == 2
+    with pytest.raises(SystemExit, match="not a training scenario"):
+        mod.main([str(tiny_checkpoint), "--scenario", "combined", "--episodes", "1"])
