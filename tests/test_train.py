@@ -253,6 +253,8 @@ def test_eval_scenarios_evaluate_whole_scenarios_from_their_starts(tmp_path):
     assert tr_default_is_training_resets(tmp_path)
     with pytest.raises(ValueError, match=r"train.eval_scenarios: world 'wst_train' has no scenario 'sc9'"):
         Trainer(tiny_cfg("train.resume=null", "train.eval_scenarios=[sc9]"), tmp_path / "x")
+    with pytest.raises(ValueError, match=r"train.eval_scenarios must be a list of scenario names, got 'sc1'"):
+        Trainer(tiny_cfg("train.resume=null", "train.eval_scenarios=sc1"), tmp_path / "y")
 
 
 def tr_default_is_training_resets(tmp_path) -> bool:

@@ -155,9 +155,10 @@ class Trainer:
         torch.manual_seed(seed)
         np.random.seed(seed)
         random.seed(seed)
-        self.env = make_train_env(cfg, int(t.num_envs), seed)
+        eval_cfg = eval_env_config(cfg)  # checks train.eval_scenarios before any env exists
         self.eval_scenarios = list(t.get("eval_scenarios") or []) or None
-        self.eval_env = make_train_env(eval_env_config(cfg), None, seed + 10_000)
+        self.env = make_train_env(cfg, int(t.num_envs), seed)
+        self.eval_env = make_train_env(eval_cfg, None, seed + 10_000)
         if self.eval_scenarios:
             world = self.eval_env.base_env.world
             if world.procedural is not None:
