@@ -27,7 +27,7 @@ from pathlib import Path
 import torch
 from omegaconf import OmegaConf
 
-from wcrl.checkpoint import load_checkpoint
+from wcrl.checkpoint import load_checkpoint, write_text_atomic
 from wcrl.evaluate import evaluate
 from wcrl.reproduce import eval_config
 from wcrl.train import plot_history
@@ -46,14 +46,6 @@ def evaluate_shipped(dest: Path, worlds: list[str], episodes: int, max_steps: in
     return evals
 
 
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to a temp file beside ``path`` and rename it over ``path``: a kill mid-write
-    leaves the old file whole."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
 def reevaluate(dest: Path, worlds: list[str], episodes: int, max_steps: int | None = None) -> dict:
     """Re-run a shipped policy's evaluation and update its provenance's ``evaluation`` (other worlds kept)."""
     prov_path = dest / "provenance.json"
@@ -62,7 +54,7 @@ def reevaluate(dest: Path, worlds: list[str], episodes: int, max_steps: int | No
     prov = json.loads(prov_path.read_text())
     evals = evaluate_shipped(dest, worlds, episodes, max_steps)
     prov.setdefault("evaluation", {}).update(evals)
-    write_atomic(prov_path, json.dumps(prov, indent=2))  # the old provenance stays whole until the new one is complete
+    write_text_atomic(json.dumps(prov, indent=2), prov_path)  # the old provenance stays whole until the new one is complete
     print(json.dumps({"name": prov.get("name"), "reevaluated": worlds, "episodes": episodes}))
     return prov
 
@@ -127,13 +119,13 @@ def main(argv=None) -> dict:
         "eval_history": last["history"]["eval"],
         "evaluation": evals,
     }
-    write_atomic(dest / "provenance.json", json.dumps(prov, indent=2))
-    write_atomic(dest / "config.yaml", ckpt["config"])
+    write_text_atomic(json.dumps(prov, indent=2), dest / "provenance.json")
+    write_text_atomic(ckpt["config"], dest / "config.yaml")
     if args.variant:
         man = ROOT / "policies" / "manifest.yaml"
         entries = OmegaConf.to_container(OmegaConf.load(man)) if man.exists() else {}
         entries[args.variant] = str((dest / "policy.pt").relative_to(ROOT))
-        write_atomic(man, OmegaConf.to_yaml(OmegaConf.create(entries)))
+        write_text_atomic(OmegaConf.to_yaml(OmegaConf.create(entries)), man)
     print(json.dumps({k: prov[k] for k in ("name", "checkpoint_env_steps", "wall_clock_s")}))
     return prov
 

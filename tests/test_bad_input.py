@@ -336,3 +336,22 @@ def test_observation_in_unit_box(assembled_env):
         td = assembled_env.step(td)["next"]
         obs = td["observation"]
         assert torch.isfinite(obs).all() and (obs >= 0).all() and (obs <= 1).all()
+
+
+def test_write_text_atomic_keeps_the_old_file_whole_when_a_write_fails(tmp_path, monkeypatch):
+    """wcrl.checkpoint.write_text_atomic (provenance, configs, the manifest): the new text replaces the
+    file only once fully written; a failure mid-write leaves the old text and no temp file."""
+    from wcrl import checkpoint
+
+    path = tmp_path / "provenance.json"
+    checkpoint.write_text_atomic('{"a": 1}', path)
+    assert path.read_text() == '{"a": 1}'
+
+    def fail(*args, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(checkpoint.os, "fsync", fail)
+    with pytest.raises(OSError, match="disk full"):
+        checkpoint.write_text_atomic('{"a": 2, "b": "lost"}', path)
+    assert path.read_text() == '{"a": 1}'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["provenance.json"]

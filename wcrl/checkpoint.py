@@ -12,7 +12,7 @@ import random
 import shutil
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 import torch
@@ -22,13 +22,14 @@ class CheckpointError(RuntimeError):
     """A checkpoint that cannot be read or does not fit the run."""
 
 
-def save_atomic(obj: Any, path: str | Path) -> None:
+def _replace_atomic(path: str | Path, write: Callable[[Any], None]) -> None:
+    """Write through ``write(binary file)`` into a temp file beside ``path``, fsync, rename over it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as fh:
-            torch.save(obj, fh)
+            write(fh)
             fh.flush()
             os.fsync(fh.fileno())
         os.chmod(tmp, 0o644)  # mkstemp creates 0600
@@ -37,6 +38,15 @@ def save_atomic(obj: Any, path: str | Path) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def save_atomic(obj: Any, path: str | Path) -> None:
+    _replace_atomic(path, lambda fh: torch.save(obj, fh))
+
+
+def write_text_atomic(text: str, path: str | Path) -> None:
+    """``path.write_text(text)`` such that a kill mid-write leaves the previous file whole."""
+    _replace_atomic(path, lambda fh: fh.write(text.encode("utf-8")))
 
 
 def load_checkpoint(path: str | Path) -> dict:
