@@ -152,6 +152,10 @@ class NavigationTask:
         return out
 
     # ------------------------------------------------------------------ resets
+    def _draw(self, n: int, p: np.ndarray | None) -> int:
+        """An index in [0, n) from the task's generator: uniform, or with probabilities ``p``."""
+        return int(self.rng.integers(n)) if p is None else int(self.rng.choice(n, p=p))
+
     def set_scenario(self, name: str | int | None) -> None:
         """Evaluation scenario for the following resets (``reset_mode='eval'``)."""
         self.cfg.scenario = None if name is None else self.world.scenario(name).name
@@ -220,18 +224,11 @@ class NavigationTask:
             scenario, pose = self._arena_episode()
             k = 0
         elif self.cfg.reset_mode == "train":
-            if self._train_p is None:
-                scenario = self._train_scenarios[int(self.rng.integers(len(self._train_scenarios)))]
-            else:
-                scenario = self._train_scenarios[int(self.rng.choice(len(self._train_scenarios), p=self._train_p))]
+            scenario = self._train_scenarios[self._draw(len(self._train_scenarios), self._train_p)]
             if self.cfg.train_scenario_start_p > 0 and self.rng.random() < self.cfg.train_scenario_start_p:
                 k, pose = 0, self._jittered(scenario.start)
             else:
-                p = self._subgoal_p.get(scenario.name)
-                if p is None:
-                    k = int(self.rng.integers(len(scenario.subgoals)))
-                else:
-                    k = int(self.rng.choice(len(scenario.subgoals), p=p))
+                k = self._draw(len(scenario.subgoals), self._subgoal_p.get(scenario.name))
                 pose = self._sample_train_start(scenario, k)
         else:
             scenario = self.world.scenario(self.cfg.scenario) if self.cfg.scenario else self.world.scenarios[0]
