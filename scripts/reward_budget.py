@@ -44,8 +44,8 @@ def budget(steps: list[tuple], cfg: RewardConfig) -> dict[str, float]:
         if crashed:
             out["crash"] += cfg.crash_reward
             continue
-        r_d = distance_reward(delta_d, window, cfg)
-        out["stall" if r_d == cfg.alpha and window is not None and abs(window) < cfg.d_min else "progress"] += cfg.l_d * r_d
+        stalled = window is not None and abs(window) < cfg.d_min  # distance_reward's alpha branch
+        out["stall" if stalled else "progress"] += cfg.l_d * distance_reward(delta_d, window, cfg)
         out["danger"] += cfg.l_s * sensor_reward(clearance, cfg)
         out["goals"] += cfg.l_g * (cfg.goal_reward if goal else 0.0)
         out["time"] += cfg.time_penalty
@@ -53,23 +53,18 @@ def budget(steps: list[tuple], cfg: RewardConfig) -> dict[str, float]:
     return out
 
 
-def drive_and_record(cfg, scenario: str) -> tuple[dict, list[tuple]]:
+def drive_and_record(env, scenario: str) -> tuple[dict, list[tuple]]:
     """One scripted episode of ``scenario``; its metrics row and every step's reward inputs."""
-    env = make_env(cfg)
-    try:
-        world = env.base_env.world
-        sc = world.scenario(scenario)
-        driver = PathFollower(list(sc.path) if len(sc.path) > 1 else [(sc.start.x, sc.start.y)])
-        steps: list[tuple] = []
+    sc = env.base_env.world.scenario(scenario)
+    driver = PathFollower(list(sc.path) if len(sc.path) > 1 else [(sc.start.x, sc.start.y)])
+    steps: list[tuple] = []
 
-        def spy(delta_d, window, clearance, goal, crashed, rcfg):
-            steps.append((delta_d, window, clearance, goal, crashed))
-            return autonomous_reward(delta_d, window, clearance, goal, crashed, rcfg)
+    def spy(delta_d, window, clearance, goal, crashed, rcfg):
+        steps.append((delta_d, window, clearance, goal, crashed))
+        return autonomous_reward(delta_d, window, clearance, goal, crashed, rcfg)
 
-        with mock.patch.object(navigation, "autonomous_reward", spy), torch.no_grad():
-            row, _ = run_episode(env, scenario, driver)
-    finally:
-        env.close()
+    with mock.patch.object(navigation, "autonomous_reward", spy), torch.no_grad():
+        row, _ = run_episode(env, scenario, driver)
     return row, steps
 
 
@@ -85,11 +80,6 @@ def main(argv=None) -> dict:
     rcfg = RewardConfig.from_mapping(cfg.task.reward)
     if rcfg.mode != "autonomous":
         raise SystemExit(f"task.reward.mode={rcfg.mode!r}: this script splits the autonomous reward (Eq. 3.18)")
-    names = args.scenarios
-    if not names:
-        env = make_env(cfg)
-        names = [s.name for s in env.base_env.world.scenarios if s.train]
-        env.close()
     grid = []
     for pair in args.grid:
         try:
@@ -97,14 +87,19 @@ def main(argv=None) -> dict:
         except ValueError:
             raise SystemExit(f"--grid takes l_d,l_s pairs like 1,0.25; got {pair!r}") from None
         grid.append((l_d, l_s))
+    env = make_env(cfg)
+    names = args.scenarios or [s.name for s in env.base_env.world.scenarios if s.train]
     result = {}
     print(f"reward terms of the scripted driver (l_d {rcfg.l_d}, l_s {rcfg.l_s}, l_g {rcfg.l_g}, alpha {rcfg.alpha}, "
           f"s_min {rcfg.s_min}) on {args.world}")
     head = "| scenario | end | steps | goals | progress | stall | danger | goals r | time | crash | total | env total |"
     print(head)
     print("|" + "---|" * (head.count("|") - 1))
-    for name in names:
-        row, steps = drive_and_record(cfg, name)
+    try:
+        recorded = {name: drive_and_record(env, name) for name in names}
+    finally:
+        env.close()
+    for name, (row, steps) in recorded.items():
         b = budget(steps, rcfg)
         totals = {pair: budget(steps, RewardConfig(**{**vars(rcfg), "l_d": pair[0], "l_s": pair[1]}))["total"] for pair in grid}
         result[name] = {"row": row, "budget": b, "grid": totals}
