@@ -457,3 +457,35 @@ def test_make_logger(option, tmp_path, monkeypatch):
             logger.experiment.finish()
     files = [p for p in tmp_path.rglob("*") if p.is_file()]
     assert files, f"logger {option} wrote nothing under {tmp_path}"
+
+
+def test_keep_every_and_best_metric(tmp_path, capsys):
+    """train.keep_every keeps step_<N>.pt snapshots; train.best_metric picks best.pt lexicographically over
+    evaluation figures; a resume that changes it starts the choice anew; bad names are a clear error."""
+    run = tmp_path / "k"
+    cfg = tiny_cfg("train.total_steps=200", "train.eval_every=50", "train.keep_every=100", "train.eval_episodes=2",
+                   "train.eval_scenarios=[sc1,sc2]", "train.best_metric=[goals_sc2,return]")
+    out = train(cfg, run)
+    ck = run / "checkpoints"
+    assert sorted(p.name for p in ck.glob("step_*.pt")) == ["step_100.pt", "step_200.pt"]
+    assert torch.load(ck / "step_100.pt", weights_only=True)["step"] == 100
+    best = torch.load(ck / "best.pt", weights_only=True)
+    assert best["best_metric"] == ["goals_sc2", "return"] == out["best_metric"]
+    hist = torch.load(ck / "last.pt", weights_only=True)["history"]["eval"]  # [step, return, success, crash]
+    assert len(hist) == 4 and best["best"] in [h[1] for h in hist]
+    assert out["best_score"][1] == pytest.approx(best["best"]) and best["best_score"] == out["best_score"]
+    # resumed with another metric: the old choice is dropped and best.pt is rewritten at the next evaluation
+    capsys.readouterr()
+    out2 = train(tiny_cfg("train.total_steps=260", "train.eval_every=50", "train.keep_every=100", "train.eval_episodes=2",
+                          "train.eval_scenarios=[sc1,sc2]", "train.best_metric=success"), run)
+    assert "train.best_metric changed from ['goals_sc2', 'return'] to ['success']" in capsys.readouterr().out
+    best2 = torch.load(ck / "best.pt", weights_only=True)
+    assert best2["best_metric"] == ["success"] and best2["step"] == 260 and out2["best_metric"] == ["success"]
+    for bad, msg in [("train.best_metric=goals_sc2", r"need train.eval_scenarios"),
+                     ("train.best_metric=[return,speed]", r"train.best_metric must be one of \['return', 'success'\]"),
+                     ("train.best_metric=goals_sc2 train.eval_scenarios=[sc1,sc2]",
+                      r"train.eval_episodes=1 never runs that scenario")]:
+        with pytest.raises(ValueError, match=msg):
+            Trainer(tiny_cfg("train.resume=null", *bad.split()), tmp_path / "bad")
+    with pytest.raises(ValueError, match="train.keep_every must be a positive"):
+        Trainer(tiny_cfg("train.resume=null", "train.keep_every=-5"), tmp_path / "bad2")

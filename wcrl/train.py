@@ -4,10 +4,12 @@ TorchRL parts only: a ``Collector`` over the (natively batched) wheelchair env, 
 on ``LazyTensorStorage``, the loss named by the ``algo`` group (instantiated by Hydra), one Adam
 per parameter group of the loss, the algo's target updater. Every ``train.eval_every`` env steps
 the deterministic policy runs ``train.eval_episodes`` episodes in a separate env (the same
-episodes each time: the eval env is reseeded) and the best checkpoint is kept (Sec. 3.5.1).
+episodes each time: the eval env is reseeded) and the best checkpoint is kept (Sec. 3.5.1): best
+by eval return unless ``train.best_metric`` names another evaluation figure.
 
 Outputs, in the Hydra run directory: ``checkpoints/last.pt`` (every ``train.checkpoint_every``
-steps, atomic), ``checkpoints/best.pt``, optionally ``checkpoints/buffer/`` (the replay buffer),
+steps, atomic), ``checkpoints/best.pt``, with ``train.keep_every`` also ``checkpoints/step_<N>.pt``
+(kept), optionally ``checkpoints/buffer/`` (the replay buffer),
 the logger's files (CSV by default), ``history.json`` and ``learning_curve.png``.
 
 Resume: ``train.resume=auto`` (default) continues from ``checkpoints/last.pt`` of the run
@@ -97,6 +99,23 @@ def evaluate_policy(env, policy, episodes: int, seed: int, scenarios: list[str] 
     return out
 
 
+def best_metric_names(spec, scenarios: list[str] | None, episodes: int | None = None) -> list[str]:
+    """``train.best_metric`` as a list of :func:`evaluate_policy` keys, compared in order (ties on the
+    first go to the next): ``return`` (default, Sec. 3.5.1), ``success``, and with
+    ``train.eval_scenarios`` ``success_<scenario>`` / ``goals_<scenario>``."""
+    names = [spec] if isinstance(spec, str) else list(spec or [])
+    allowed = ["return", "success"] + [f"{k}_{n}" for n in (scenarios or []) for k in ("success", "goals")]
+    if not names or any(not isinstance(n, str) or n not in allowed for n in names):
+        raise ValueError(f"train.best_metric must be one of {allowed} or a list of them, got {spec!r}"
+                         + ("" if scenarios else " (success_<scenario> / goals_<scenario> need train.eval_scenarios)"))
+    if scenarios and episodes is not None:
+        unseen = [n for n in names if n.split("_", 1)[-1] in scenarios[episodes:] and n.split("_", 1)[-1] not in scenarios[:episodes]]
+        if unseen:
+            raise ValueError(f"train.best_metric {unseen}: train.eval_episodes={episodes} never runs that scenario "
+                             f"(episode i runs train.eval_scenarios[i % {len(scenarios)}])")
+    return names
+
+
 def eval_env_config(cfg: DictConfig) -> DictConfig:
     """The config of the in-training evaluation env: ``cfg`` itself, or, with ``train.eval_scenarios``,
     resets from the scenario starts (``task.reset_mode=eval``) with ``train.eval_start_jitter`` /
@@ -157,6 +176,10 @@ class Trainer:
         random.seed(seed)
         eval_cfg = eval_env_config(cfg)  # checks train.eval_scenarios before any env exists
         self.eval_scenarios = list(t.get("eval_scenarios") or []) or None
+        self.best_metric = best_metric_names(t.get("best_metric", "return"), self.eval_scenarios, int(t.eval_episodes))
+        self.keep_every = int(t.get("keep_every") or 0)
+        if self.keep_every < 0:
+            raise ValueError(f"train.keep_every must be a positive number of env steps or null, got {self.keep_every}")
         self.env = make_train_env(cfg, int(t.num_envs), seed)
         self.eval_env = make_train_env(eval_cfg, None, seed + 10_000)
         if self.eval_scenarios:
@@ -181,7 +204,8 @@ class Trainer:
         self.buffer = ReplayBuffer(storage=LazyTensorStorage(int(t.buffer_size)), batch_size=int(t.batch_size))
         self.step = 0
         self.updates = 0
-        self.best = -math.inf
+        self.best = -math.inf  # the eval return of best.pt
+        self.best_score: tuple[float, ...] = (-math.inf,) * len(self.best_metric)
         self.history: dict[str, list] = {"train": [], "eval": []}
         self.ckpt_dir = self.run_dir / "checkpoints"
         self._maybe_resume()
@@ -194,6 +218,8 @@ class Trainer:
             "step": self.step,
             "updates": self.updates,
             "best": self.best,
+            "best_metric": list(self.best_metric),
+            "best_score": list(self.best_score),
             "loss": self.loss.state_dict(),
             "optimizers": {k: o.state_dict() for k, o in self.optimizers.items()},
             "rng": rng_state(),
@@ -219,6 +245,13 @@ class Trainer:
         for k, o in self.optimizers.items():
             o.load_state_dict(ckpt["optimizers"][k])
         self.step, self.updates, self.best = int(ckpt["step"]), int(ckpt["updates"]), float(ckpt["best"])
+        saved_metric = list(ckpt.get("best_metric", ["return"]))
+        if saved_metric == list(self.best_metric):
+            self.best_score = tuple(float(v) for v in ckpt.get("best_score", [self.best]))
+        else:  # a resumed run that changed train.best_metric: best.pt is chosen anew from the next evaluation
+            print(f"train.best_metric changed from {saved_metric} to {list(self.best_metric)}: "
+                  "checkpoints/best.pt is replaced at the next evaluation")
+            self.best = -math.inf
         self.history = ckpt["history"]
         if "updater_counter" in ckpt and hasattr(self.parts.target_updater, "counter"):
             self.parts.target_updater.counter = int(ckpt["updater_counter"])  # HardUpdate's interval phase
@@ -288,6 +321,7 @@ class Trainer:
         bar = tqdm(total=total, initial=self.step, unit="step", dynamic_ncols=True, mininterval=2.0, disable=not t.progress_bar)
         next_eval = (self.step // int(t.eval_every) + 1) * int(t.eval_every)
         next_ckpt = (self.step // int(t.checkpoint_every) + 1) * int(t.checkpoint_every)
+        next_keep = (self.step // self.keep_every + 1) * self.keep_every if self.keep_every else 0
         t0, step0 = time.time(), self.step
         on_collect = self.parts.on_collect
         if on_collect is not None:  # exploration schedules resume from the saved step
@@ -318,13 +352,17 @@ class Trainer:
                 self.history["eval"].append([self.step, ev["return"], ev["success"], ev["crash"]])
                 for k, v in ev.items():
                     self.logger.log_scalar(f"eval/{k}", v, step=self.step)
-                if ev["return"] > self.best:
-                    self.best = ev["return"]
+                score = tuple(float(ev[k]) for k in self.best_metric)
+                if score > self.best_score:
+                    self.best_score, self.best = score, ev["return"]
                     self.save("best.pt")
                 next_eval += int(t.eval_every)
             if self.step >= next_ckpt or self.step >= total:
                 self.save("last.pt")
                 next_ckpt += int(t.checkpoint_every)
+            if self.keep_every and self.step >= next_keep:
+                save_atomic(self.state(), self.ckpt_dir / f"step_{self.step}.pt")  # kept: never overwritten
+                next_keep += self.keep_every
             sps = (self.step - step0) / max(1e-9, time.time() - t0)
             for k, v in stats.items():
                 self.logger.log_scalar(f"train/{k}", v, step=self.step)
@@ -342,6 +380,7 @@ class Trainer:
 
     def summary(self) -> dict:
         return {"step": self.step, "updates": self.updates, "best_eval_return": self.best,
+                "best_metric": list(self.best_metric), "best_score": list(self.best_score),
                 "last_eval": self.history["eval"][-1] if self.history["eval"] else None}
 
     def plot(self) -> None:
@@ -395,7 +434,7 @@ def main(cfg: DictConfig) -> float:
     from hydra.core.hydra_config import HydraConfig
 
     out = train(cfg, Path(HydraConfig.get().runtime.output_dir))
-    return out["best_eval_return"]
+    return out["best_score"][0]  # the sweepers' objective: train.best_metric's first entry
 
 
 if __name__ == "__main__":

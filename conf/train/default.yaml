@@ -16,7 +16,11 @@ eval_scenarios: null     # null: evaluate on training resets (random scenario, s
                          # e.g. [sc1, sc2]: whole scenarios from their starts in turn (what best.pt is chosen on)
 eval_start_jitter: 0.1   # m, with eval_scenarios: start jitter of those episodes (as the tables)
 eval_yaw_jitter_deg: 5.0
+best_metric: return      # what best.pt maximises over the evaluations: return (Sec. 3.5.1) | success, or with
+                         # eval_scenarios success_<sc> | goals_<sc>; a list compares in order, e.g. [goals_sc2, return]
 checkpoint_every: 25000
+keep_every: null         # also keep checkpoints/step_<N>.pt every this many env steps (never overwritten: pick a
+                         # policy afterwards on whole scenarios); null: only last.pt and best.pt
 save_buffer: false       # also checkpoint the replay buffer (large: ~200 B per transition)
 resume: auto             # auto: continue from checkpoints/last.pt of the run dir; or a path; or null
 torch_threads: 1
