@@ -132,3 +132,35 @@ def test_segment_success_script(tiny_checkpoint):
         assert abs(r["reached"] + r["crash"] + r["other"] - 1.0) < 1e-9 and r["episodes"] == 2
     with pytest.raises(SystemExit, match="not a training scenario"):
         mod.main([str(tiny_checkpoint), "--scenario", "combined", "--episodes", "1"])
+
+
+def test_scan_checkpoints_script(tiny_checkpoint, tmp_path, monkeypatch):
+    """scripts/scan_checkpoints.py: every step_<N>.pt in step order, the same start poses for each (same
+    weights -> same figures), results cached so a re-run evaluates nothing new; no snapshots is refused."""
+    import importlib.util
+    import shutil
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("scan_checkpoints", Path(__file__).resolve().parents[1] / "scripts" / "scan_checkpoints.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    ck = tmp_path / "run" / "checkpoints"
+    ck.mkdir(parents=True)
+    for n in (1000, 200):
+        shutil.copy(tiny_checkpoint, ck / f"step_{n}.pt")
+    rows = mod.main([str(tmp_path / "run"), "--scenarios", "sc1", "sc2", "--episodes", "2"])
+    assert [r["file"] for r in rows] == ["step_200.pt", "step_1000.pt"]  # numeric, not lexical, order
+    assert rows[0]["results"] == rows[1]["results"]
+    for r in rows:
+        assert set(r["results"]) == {"sc1", "sc2"}
+        for v in r["results"].values():
+            assert 0.0 <= v["full_success"] <= v["goal_success"] <= 1.0 and v["collisions"] >= 0
+    assert (ck / "scan.json").is_file()
+
+    def boom(*a, **k):
+        raise AssertionError("cached results were evaluated again")
+
+    monkeypatch.setattr(mod, "scan_one", boom)
+    assert mod.main([str(tmp_path / "run"), "--episodes", "2"]) == rows
+    with pytest.raises(SystemExit, match="no step_<N>.pt checkpoints"):
+        mod.main([str(tmp_path), "--episodes", "1"])
