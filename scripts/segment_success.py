@@ -7,22 +7,28 @@ reference path, lateral and yaw jitter) and run until the chair reaches subgoal 
 crashes ("crash") or neither within ``--max-steps`` / the episode's end ("other": stuck, circling,
 timed out). A whole-scenario evaluation (``wcrl.evaluate``) stops at the first failing segment;
 this shows every segment's skill, which is what the training curriculum options act on.
+``--draw DIR`` also writes ``DIR/segment_<k>.png``: those episodes' trajectories on the map (end
+point marked, crashes as red x), which shows *how* a segment fails (circling, parked behind a wall).
 
     python scripts/segment_success.py policies/sac_wst/policy.pt [--scenario sc2] [--episodes 30]
-                                      [--max-steps 600] [--seed 1]
+                                      [--max-steps 600] [--seed 1] [--draw DIR]
 """
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
+import numpy as np
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from wcrl.evaluate import load_policy
 
 
-def segment_success(checkpoint: str, scenario: str, episodes: int, max_steps: int = 600, seed: int = 1) -> list[dict]:
-    """One row per subgoal: {subgoal, task, episodes, reached, crash, other} (rates)."""
+def segment_success(checkpoint: str, scenario: str, episodes: int, max_steps: int = 600, seed: int = 1,
+                    draw: Path | None = None) -> list[dict]:
+    """One row per subgoal: {subgoal, task, episodes, reached, crash, other} (rates); with ``draw``, the
+    trajectories of each subgoal's episodes in ``draw/segment_<k>.png``."""
     env, policy, _ = load_policy(checkpoint, task_overrides={"reset_mode": "train"})
     try:
         world = env.base_env.world
@@ -40,14 +46,17 @@ def segment_success(checkpoint: str, scenario: str, episodes: int, max_steps: in
             "train_subgoal_weights": {scenario: weights}, "train_scenario_start_p": 0.0})
         env.set_seed(seed)
         counts = {"reached": 0, "crash": 0, "other": 0}
+        trajs = []
         try:
             with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
-                for _ in range(episodes):
+                for ep in range(episodes):
                     td = env.reset()
                     out = "other"
+                    xy = [td["true_pose"][:2].numpy().copy()]
                     for _ in range(max_steps):
                         td = env.step(policy(td))
                         nxt = td["next"]
+                        xy.append(nxt["true_pose"][:2].numpy().copy())
                         if int(nxt["subgoal_index"]) > k:
                             out = "reached"
                             break
@@ -58,9 +67,17 @@ def segment_success(checkpoint: str, scenario: str, episodes: int, max_steps: in
                             break
                         td = env.step_mdp(td)
                     counts[out] += 1
+                    trajs.append({"xy": np.asarray(xy), "label": f"#{ep} {out}",
+                                  "crashes": np.asarray(xy[-1:]) if out == "crash" else None})
+            task = sc.tasks[k] if k < len(sc.tasks) else None
+            if draw is not None:
+                from wcrl.render import render_world
+
+                Path(draw).mkdir(parents=True, exist_ok=True)
+                render_world(env.base_env.world, Path(draw) / f"segment_{k}.png", trajectories=trajs,
+                             title=f"{Path(checkpoint).parent.name}: {scenario} subgoal {k} (task {task}), training starts")
         finally:
             env.close()
-        task = sc.tasks[k] if k < len(sc.tasks) else None
         rows.append({"subgoal": k, "task": task, "episodes": episodes, **{n: c / episodes for n, c in counts.items()}})
     return rows
 
@@ -72,9 +89,10 @@ def main(argv=None) -> list[dict]:
     ap.add_argument("--episodes", type=int, default=30)
     ap.add_argument("--max-steps", type=int, default=600)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--draw", type=Path, default=None, metavar="DIR", help="write DIR/segment_<k>.png (trajectories)")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
-    rows = segment_success(args.checkpoint, args.scenario, args.episodes, args.max_steps, args.seed)
+    rows = segment_success(args.checkpoint, args.scenario, args.episodes, args.max_steps, args.seed, args.draw)
     print(f"{args.checkpoint}: {args.scenario}, {args.episodes} training starts per subgoal, deterministic")
     print("| subgoal | WST task | reached | crash | other |")
     print("|---|---|---|---|---|")

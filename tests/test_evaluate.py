@@ -117,7 +117,7 @@ def test_ship_policy_reevaluate_updates_only_the_evaluation(tiny_checkpoint, tmp
         ship.main(["--reevaluate", str(tmp_path / "nothing"), "--episodes", "1"])
 
 
-def test_segment_success_script(tiny_checkpoint):
+def test_segment_success_script(tiny_checkpoint, tmp_path):
     """scripts/segment_success.py: one row per subgoal of the scenario, rates that add up to 1, the
     training starts forced to that subgoal; a scenario without training starts is refused."""
     import importlib.util
@@ -126,8 +126,9 @@ def test_segment_success_script(tiny_checkpoint):
     spec = importlib.util.spec_from_file_location("segment_success", Path(__file__).resolve().parents[1] / "scripts" / "segment_success.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    rows = mod.main([str(tiny_checkpoint), "--scenario", "sc2", "--episodes", "2", "--max-steps", "15"])
+    rows = mod.main([str(tiny_checkpoint), "--scenario", "sc2", "--episodes", "2", "--max-steps", "15", "--draw", str(tmp_path / "d")])
     assert [r["subgoal"] for r in rows] == [0, 1, 2, 3, 4] and [r["task"] for r in rows] == [7, 8, 9, 10, 11]
+    assert sorted(p.name for p in (tmp_path / "d").glob("*.png")) == [f"segment_{k}.png" for k in range(5)]
     for r in rows:
         assert abs(r["reached"] + r["crash"] + r["other"] - 1.0) < 1e-9 and r["episodes"] == 2
     with pytest.raises(SystemExit, match="not a training scenario"):
