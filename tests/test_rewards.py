@@ -303,3 +303,25 @@ def test_reward_budget_script_splits_the_scripted_episode_reward():
     assert abs(out["grid"][(1.0, 0.25)] - (b["total"] - 0.8 * (b["progress"] + b["stall"]) - 0.75 * b["danger"])) < 1e-6
     with pytest.raises(SystemExit, match="l_d,l_s pairs"):
         mod.main(["--scenarios", "sc2", "--grid", "5"])
+
+
+def test_start_before_previous_covers_the_hand_over_states():
+    """task.start_before_previous: training starts for subgoal k also inside subgoal k-1's circle (where k
+    becomes current in a whole-scenario run); 0 keeps them from k-1 on; a negative distance is refused."""
+    sim = WheelchairSim(_three_subgoal_world())
+    try:
+        for before, lo in ((0.0, 1.0), (0.5, 0.5)):
+            cfg = TaskConfig.from_mapping({"train_scenario_weights": {"a": 1}, "train_subgoal_weights": {"a": [0, 1, 0]},
+                                           "start_before_previous": before})
+            task = NavigationTask(sim, cfg, RewardConfig())
+            xs = []
+            for _ in range(300):
+                xs.append(float(task.reset()["true_pose"][0]))
+                assert task.index == 1
+            assert min(xs) >= lo - 1e-6 and max(xs) <= 3.0 + 1e-6  # subgoal 0 at x 1, subgoal 1 at x 4, 1 m clearance
+            share = sum(x < 1.0 for x in xs) / len(xs)
+            assert (share == 0.0) if before == 0 else (0.1 < share < 0.3), (before, share)
+    finally:
+        sim.close()
+    with pytest.raises(ValueError, match="task.start_before_previous must be a distance >= 0 m, got -1"):
+        TaskConfig.from_mapping({"start_before_previous": -1})

@@ -13,6 +13,7 @@ task:
   start_lateral_jitter: 0.15
   start_yaw_jitter_deg: 30.0
   start_goal_clearance: 1.0
+  start_before_previous: 0.0     # m: starts for subgoal k may lie this far before subgoal k-1 (inside its goal circle)
   arena_clearance: 0.9
   eval_start_jitter: 0.0
   eval_yaw_jitter_deg: 0.0

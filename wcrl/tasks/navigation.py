@@ -42,6 +42,10 @@ class TaskConfig:
     start_lateral_jitter: float = 0.15  # m, training start poses
     start_yaw_jitter_deg: float = 30.0
     start_goal_clearance: float = 1.0  # m: a training start lies at least this far before its subgoal
+    # m: a training start for subgoal k > 0 may also lie up to this far *before* subgoal k-1 along the
+    # path, i.e. inside k-1's goal circle, where k becomes current in a whole-scenario episode (0: from
+    # k-1 on, as before). The goal radius (0.5 m) covers those hand-over states.
+    start_before_previous: float = 0.0
     arena_clearance: float = 0.9  # m: start and goals this far from arena obstacles
     eval_start_jitter: float = 0.0  # m: eval resets move the scenario start by up to this (x and y)
     eval_yaw_jitter_deg: float = 0.0  # eval resets turn the start by up to this
@@ -64,6 +68,8 @@ class TaskConfig:
             raise ValueError(f"unknown pose_source {out.pose_source!r}; expected 'odometry' or 'ground_truth'")
         if out.stuck_steps < 1:
             raise ValueError("stuck_steps must be >= 1")
+        if not (isinstance(out.start_before_previous, (int, float)) and 0.0 <= out.start_before_previous < math.inf):
+            raise ValueError(f"task.start_before_previous must be a distance >= 0 m, got {out.start_before_previous!r}")
         if out.train_scenario_weights is not None:
             w = {str(k): v for k, v in dict(out.train_scenario_weights).items()}
             bad = {k: v for k, v in w.items() if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0}
@@ -178,6 +184,8 @@ class NavigationTask:
         if k > 0 and s_prev >= s_goal:  # a path that revisits a point: search after the previous goal
             s_prev = 0.0
         lo, hi = s_prev, max(s_prev, s_goal - self.cfg.start_goal_clearance)
+        if k > 0:  # the hand-over states inside subgoal k-1's circle (start_before_previous)
+            lo = max(0.0, s_prev - float(self.cfg.start_before_previous))
         for _ in range(20):
             s = float(self.rng.uniform(lo, hi)) if hi > lo else lo
             x, y, tangent = point_along(path, s)
