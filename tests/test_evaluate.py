@@ -165,3 +165,31 @@ def test_scan_checkpoints_script(tiny_checkpoint, tmp_path, monkeypatch):
     assert mod.main([str(tmp_path / "run"), "--episodes", "2"]) == rows
     with pytest.raises(SystemExit, match="no step_<N>.pt checkpoints"):
         mod.main([str(tmp_path), "--episodes", "1"])
+
+
+def test_policy_trained_with_reset_weights_evaluates_on_another_world(tiny_checkpoint, tmp_path):
+    """A checkpoint trained with train_scenario_weights / train_subgoal_weights (names of the training
+    world's scenarios) loads on the unseen world: those training-only weights are dropped there, kept
+    on the training world."""
+    from omegaconf import OmegaConf
+
+    from wcrl.evaluate import load_policy, policy_config
+
+    ckpt = torch.load(tiny_checkpoint, weights_only=True)
+    cfg = OmegaConf.create(ckpt["config"])
+    cfg.task.task.train_scenario_weights = {"sc1": 1, "sc2": 2}
+    cfg.task.task.train_subgoal_weights = {"sc2": [4, 1, 1, 3, 1]}
+    ckpt["config"] = OmegaConf.to_yaml(cfg)
+    path = tmp_path / "weighted.pt"
+    torch.save(ckpt, path)
+    unseen = compose("evaluate", ["checkpoint=x", "world=wst_unseen"]).world
+    env, policy, pcfg = load_policy(path, unseen, {"reset_mode": "eval"})
+    try:
+        assert pcfg.task.task.train_scenario_weights is None and pcfg.task.task.train_subgoal_weights is None
+        env.base_env.set_scenario("path1")
+        td = env.reset()
+        assert policy(td)["action"].shape[-1] == 2
+    finally:
+        env.close()
+    same = policy_config(ckpt, compose("evaluate", ["checkpoint=x", "world=wst_train"]).world)
+    assert dict(same.task.task.train_scenario_weights) == {"sc1": 1, "sc2": 2}

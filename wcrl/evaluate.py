@@ -39,10 +39,18 @@ SUMMARY_COLUMNS = ["world", "scenario", "policy", "episodes", "full_success", "g
 
 
 def policy_config(ckpt: dict, world: DictConfig | None = None, task_overrides: dict | None = None) -> DictConfig:
-    """The training config stored in a checkpoint, with the world (and task fields) replaced."""
+    """The training config stored in a checkpoint, with the world (and task fields) replaced.
+
+    On another world than the training one (the unseen env), the training-reset weights
+    ``train_scenario_weights`` / ``train_subgoal_weights`` are dropped: they name the training world's
+    scenarios and describe how it was trained, not how it is evaluated."""
     cfg = OmegaConf.create(ckpt["config"])
     OmegaConf.set_struct(cfg, False)
     if world is not None:
+        if OmegaConf.select(cfg, "world.name") != OmegaConf.select(world, "name"):
+            for k in ("train_scenario_weights", "train_subgoal_weights"):
+                if OmegaConf.select(cfg, f"task.task.{k}") is not None:
+                    cfg.task.task[k] = None
         cfg.world = world
     for k, v in (task_overrides or {}).items():
         cfg.task.task[k] = v
