@@ -9,6 +9,8 @@ env steps, gradient updates, wall-clock, machine, the training config, the learn
 and an evaluation (wcrl.evaluate) on the training and unseen environments (``--worlds`` with no
 name: none; shared-control models are evaluated by scripts/table4.py, which adds its results to
 the provenance file). Also copies the learning curve. Registers the policy in ``policies/manifest.yaml`` under ``--variant``.
+Everything is written into ``policies/.<name>.staging/`` first and moved into ``policies/<name>/``
+only when the evaluation has succeeded: a failure leaves an already shipped policy as it was.
 
     python scripts/ship_policy.py --reevaluate policies/sac_history2_wst --episodes 100 [--worlds wst_train]
 
@@ -22,12 +24,13 @@ import argparse
 import json
 import os
 import platform
+import shutil
 from pathlib import Path
 
 import torch
 from omegaconf import OmegaConf
 
-from wcrl.checkpoint import load_checkpoint, write_text_atomic
+from wcrl.checkpoint import load_checkpoint, replace_dir_atomic, write_text_atomic
 from wcrl.evaluate import evaluate
 from wcrl.reproduce import eval_config
 from wcrl.train import plot_history
@@ -59,32 +62,8 @@ def reevaluate(dest: Path, worlds: list[str], episodes: int, max_steps: int | No
     return prov
 
 
-def main(argv=None) -> dict:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--reevaluate", default=None, metavar="POLICY_DIR",
-                    help="re-run the evaluation of a shipped policy (policies/<name>) with --episodes, --worlds")
-    ap.add_argument("--run")
-    ap.add_argument("--name")
-    ap.add_argument("--variant", default=None, help="manifest key (baseline, history2, no_imu, lidar, dqn)")
-    ap.add_argument("--which", default="best.pt")
-    ap.add_argument("--command", help="the exact training command")
-    ap.add_argument("--commit", help="the commit the training run started from")
-    ap.add_argument("--wall-clock-s", type=float)
-    ap.add_argument("--episodes", type=int, default=20)
-    ap.add_argument("--worlds", nargs="*", default=["wst_train", "wst_unseen"])
-    ap.add_argument("--max-steps", type=int, default=None, help="episode step limit (default: the world's)")
-    args = ap.parse_args(argv)
-    if args.reevaluate:
-        return reevaluate(Path(args.reevaluate), args.worlds, args.episodes, args.max_steps)
-    missing = [f"--{k.replace('_', '-')}" for k in ("run", "name", "command", "commit", "wall_clock_s") if getattr(args, k) is None]
-    if missing:
-        ap.error(f"shipping a policy needs {' '.join(missing)}")
-    run = Path(args.run)
-    src = run / "checkpoints" / args.which
-    ckpt = load_checkpoint(src)
-    last = load_checkpoint(run / "checkpoints" / "last.pt")
-    dest = ROOT / "policies" / args.name
-    dest.mkdir(parents=True, exist_ok=True)
+def _write_shipment(dest: Path, args, ckpt: dict, last: dict) -> dict:
+    """policy.pt, learning curve, evaluation, provenance and config of a shipment, written into ``dest``."""
     # ship the weights and what rebuilds the policy; not the optimizer state (smaller file)
     shipped = {k: ckpt[k] for k in ("format", "step", "updates", "best", "loss", "algo", "config", "history")}
     torch.save(shipped, dest / "policy.pt")
@@ -121,10 +100,57 @@ def main(argv=None) -> dict:
     }
     write_text_atomic(json.dumps(prov, indent=2), dest / "provenance.json")
     write_text_atomic(ckpt["config"], dest / "config.yaml")
+    return prov
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--reevaluate", default=None, metavar="POLICY_DIR",
+                    help="re-run the evaluation of a shipped policy (policies/<name>) with --episodes, --worlds")
+    ap.add_argument("--run")
+    ap.add_argument("--name")
+    ap.add_argument("--variant", default=None, help="manifest key (baseline, history2, no_imu, lidar, dqn)")
+    ap.add_argument("--which", default="best.pt")
+    ap.add_argument("--command", help="the exact training command")
+    ap.add_argument("--commit", help="the commit the training run started from")
+    ap.add_argument("--wall-clock-s", type=float)
+    ap.add_argument("--episodes", type=int, default=20)
+    ap.add_argument("--worlds", nargs="*", default=["wst_train", "wst_unseen"])
+    ap.add_argument("--max-steps", type=int, default=None, help="episode step limit (default: the world's)")
+    ap.add_argument("--policies-dir", default=str(ROOT / "policies"), help="where policies/<name> and manifest.yaml live")
+    args = ap.parse_args(argv)
+    if args.reevaluate:
+        return reevaluate(Path(args.reevaluate), args.worlds, args.episodes, args.max_steps)
+    missing = [f"--{k.replace('_', '-')}" for k in ("run", "name", "command", "commit", "wall_clock_s") if getattr(args, k) is None]
+    if missing:
+        ap.error(f"shipping a policy needs {' '.join(missing)}")
+    run = Path(args.run)
+    src = run / "checkpoints" / args.which
+    ckpt = load_checkpoint(src)
+    last = load_checkpoint(run / "checkpoints" / "last.pt")
+    root = Path(args.policies_dir)
+    dest = root / args.name
+    stage = root / f".{args.name}.staging"  # moved into dest only once everything below has succeeded
+    if stage.exists():
+        shutil.rmtree(stage)
+    stage.mkdir(parents=True)
+    try:
+        prov = _write_shipment(stage, args, ckpt, last)
+    except BaseException:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise
+    dest.mkdir(parents=True, exist_ok=True)
+    for item in sorted(stage.iterdir()):
+        if item.is_dir():
+            replace_dir_atomic(item, dest / item.name)
+        else:
+            os.replace(item, dest / item.name)
+    stage.rmdir()
     if args.variant:
-        man = ROOT / "policies" / "manifest.yaml"
+        man = root / "manifest.yaml"
         entries = OmegaConf.to_container(OmegaConf.load(man)) if man.exists() else {}
-        entries[args.variant] = str((dest / "policy.pt").relative_to(ROOT))
+        path = (dest / "policy.pt").resolve()
+        entries[args.variant] = str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
         write_text_atomic(OmegaConf.to_yaml(OmegaConf.create(entries)), man)
     print(json.dumps({k: prov[k] for k in ("name", "checkpoint_env_steps", "wall_clock_s")}))
     return prov

@@ -193,3 +193,39 @@ def test_policy_trained_with_reset_weights_evaluates_on_another_world(tiny_check
         env.close()
     same = policy_config(ckpt, compose("evaluate", ["checkpoint=x", "world=wst_train"]).world)
     assert dict(same.task.task.train_scenario_weights) == {"sc1": 1, "sc2": 2}
+
+
+def test_ship_policy_writes_nothing_until_the_evaluation_succeeds(tiny_checkpoint, tmp_path, monkeypatch):
+    """scripts/ship_policy.py: a shipment lands in <policies>/<name>/ with provenance and manifest entry;
+    a second one whose evaluation fails leaves the first exactly as it was (no staging folder left)."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("ship_policy", Path(__file__).resolve().parents[1] / "scripts" / "ship_policy.py")
+    ship = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ship)
+    import shutil
+
+    pol = tmp_path / "policies"
+    run = tmp_path / "run"
+    shutil.copytree(tiny_checkpoint.parent, run / "checkpoints")
+    other = torch.load(tiny_checkpoint, weights_only=True)
+    other["step"] = 999  # a different checkpoint: its policy.pt would differ from the first shipment's
+    torch.save(other, run / "checkpoints" / "other.pt")
+    args = ["--run", str(run), "--name", "tiny", "--variant", "tiny", "--command", "python -m wcrl.train ...", "--commit", "abc",
+            "--wall-clock-s", "1", "--worlds", "wst_train", "--episodes", "1", "--max-steps", "20", "--policies-dir", str(pol)]
+    prov = ship.main(args)
+    dest = pol / "tiny"
+    assert prov["name"] == "tiny" and (dest / "eval_wst_train" / "eval_summary.md").is_file()
+    assert json.loads((dest / "provenance.json").read_text())["commit"] == "abc"
+    assert "tiny:" in (pol / "manifest.yaml").read_text()
+    before = {p.relative_to(dest): p.read_bytes() for p in dest.rglob("*") if p.is_file()}
+
+    def fail(*a, **k):
+        raise RuntimeError("evaluation failed")
+
+    monkeypatch.setattr(ship, "evaluate_shipped", fail)
+    with pytest.raises(RuntimeError, match="evaluation failed"):
+        ship.main([*args[:9], "def", *args[10:], "--which", "other.pt"])
+    assert {p.relative_to(dest): p.read_bytes() for p in dest.rglob("*") if p.is_file()} == before
+    assert sorted(p.name for p in pol.iterdir()) == ["manifest.yaml", "tiny"]
