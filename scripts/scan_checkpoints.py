@@ -24,7 +24,7 @@ import numpy as np
 import torch
 
 from wcrl.checkpoint import write_text_atomic
-from wcrl.evaluate import load_policy, run_episodes
+from wcrl.evaluate import load_policy, run_episodes, summarise
 
 
 def checkpoints(run: Path, min_step: int = 0, include_named: bool = False) -> list[Path]:
@@ -42,16 +42,14 @@ def checkpoints(run: Path, min_step: int = 0, include_named: bool = False) -> li
 
 
 def scan_one(path: Path, scenarios: list[str], episodes: int, seed: int) -> dict:
-    """{scenario: {full_success, goal_success, collisions}} and the checkpoint's step."""
+    """{scenario: {full_success, goal_success, collisions}} (``wcrl.evaluate.summarise``'s figures)."""
     env, policy, _ = load_policy(path, task_overrides={"reset_mode": "eval", "eval_start_jitter": 0.1, "eval_yaw_jitter_deg": 5.0})
     try:
         env.set_seed(seed)
         out = {}
         for sc in scenarios:
-            rows = run_episodes(env, policy, sc, episodes, deterministic=True)
-            out[sc] = {"full_success": float(np.mean([r["success"] for r in rows])),
-                       "goal_success": float(np.mean([r["goals_reached"] / r["n_goals"] for r in rows])),
-                       "collisions": float(np.mean([r["collisions"] for r in rows]))}
+            s = summarise(run_episodes(env, policy, sc, episodes, deterministic=True), env.base_env.world.name, path.name)
+            out[sc] = {"full_success": s["full_success"], "goal_success": s["goal_success"], "collisions": s["collisions_per_episode"]}
     finally:
         env.close()
     return out

@@ -108,8 +108,9 @@ def best_metric_names(spec, scenarios: list[str] | None, episodes: int | None = 
     if not names or any(not isinstance(n, str) or n not in allowed for n in names):
         raise ValueError(f"train.best_metric must be one of {allowed} or a list of them, got {spec!r}"
                          + ("" if scenarios else " (success_<scenario> / goals_<scenario> need train.eval_scenarios)"))
-    if scenarios and episodes is not None:
-        unseen = [n for n in names if n.split("_", 1)[-1] in scenarios[episodes:] and n.split("_", 1)[-1] not in scenarios[:episodes]]
+    if scenarios and episodes is not None:  # per-scenario names are <success|goals>_<scenario>
+        run = set(scenarios[:episodes])
+        unseen = [n for n in names if "_" in n and n.split("_", 1)[1] not in run]
         if unseen:
             raise ValueError(f"train.best_metric {unseen}: train.eval_episodes={episodes} never runs that scenario "
                              f"(episode i runs train.eval_scenarios[i % {len(scenarios)}])")
@@ -261,8 +262,8 @@ class Trainer:
         for t, st in zip(seeded_transforms(self.env), ckpt.get("transform_rng", [])):
             t.generator.set_state(st)  # the simulated user's draws continue where they stopped
 
-    def save(self, name: str = "last.pt") -> None:
-        save_atomic(self.state(), self.ckpt_dir / name)
+    def save(self, name: str = "last.pt", state: dict | None = None) -> None:
+        save_atomic(self.state() if state is None else state, self.ckpt_dir / name)
         if name == "last.pt" and self.cfg.train.save_buffer and len(self.buffer):
             tmp = self.ckpt_dir / "buffer.tmp"
             self.buffer.dumps(tmp)
@@ -357,11 +358,14 @@ class Trainer:
                     self.best_score, self.best = score, ev["return"]
                     self.save("best.pt")
                 next_eval += int(t.eval_every)
-            if self.step >= next_ckpt or self.step >= total:
-                self.save("last.pt")
+            save_last = self.step >= next_ckpt or self.step >= total
+            keep = bool(self.keep_every) and self.step >= next_keep
+            state = self.state() if save_last or keep else None  # built once when both are due
+            if save_last:
+                self.save("last.pt", state)
                 next_ckpt += int(t.checkpoint_every)
-            if self.keep_every and self.step >= next_keep:
-                save_atomic(self.state(), self.ckpt_dir / f"step_{self.step}.pt")  # kept: never overwritten
+            if keep:
+                self.save(f"step_{self.step}.pt", state)  # kept: never overwritten
                 next_keep += self.keep_every
             sps = (self.step - step0) / max(1e-9, time.time() - t0)
             for k, v in stats.items():
