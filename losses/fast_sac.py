@@ -27,9 +27,10 @@ s), so seeded alike both give the same losses and gradients up to float rounding
 How it differs from SACLoss: speed only. ``forward`` is one ``torch.autograd.Function`` with a
 hand-written backward, in place of TensorDict, vmap and distribution code differentiated by autograd:
 
-- the K twin critics are one batched MLP over the stacked weights SACLoss holds anyway: the first
-  layer of all K critics is one matmul (weights viewed as ``[K*H, in]``), the next ones
-  ``torch.baddbmm``; Q(s, a) and Q(s, a~) go through the online critics in one call (2B rows),
+- the K twin critics are one batched MLP over the stacked weights SACLoss holds anyway: each
+  layer of all K critics is one ``torch.bmm``, the bias added in place afterwards (``baddbmm`` /
+  ``addmm`` first copy the broadcast bias into the fresh, cache-cold output: ~0.3 ms per
+  [2, 512, 256] layer on one core, about 3 % of the update); Q(s, a) and Q(s, a~) go through the online critics in one call (2B rows),
   Qbar(s', a') through the target critics in another;
 - the actor runs once, on the concatenated batch [s'; s];
 - layers with a thin output (the Q heads, the actor's head) are computed as W @ h^T and the
@@ -223,7 +224,7 @@ def _linear(h: Tensor, w: Tensor, b: Tensor | None) -> Tensor:
         return (torch.addmm(b.unsqueeze(1), w, h.t()) if b is not None else w @ h.t()).t()  # [N, out] view
     if b is not None and n_in <= _SMALL_K:
         return torch.cat([h, h.new_ones(h.shape[0], 1)], 1) @ torch.cat([w, b.unsqueeze(1)], 1).t()
-    return torch.addmm(b, h, w.t()) if b is not None else h @ w.t()
+    return h @ w.t() if b is None else (h @ w.t()).add_(b)
 
 
 def _mlp_fwd(x: Tensor, ws, bs, act: str) -> list[Tensor]:
@@ -258,7 +259,7 @@ def _ens_fwd(x: Tensor, ws, bs, act: str) -> list[Tensor]:
     # contiguous [K, N, H]: one [N, K*H] matmul viewed as [K, N, H] is strided, and the next baddbmm
     # copies a strided input first (~0.5 ms for [2, 512, 256] on one core: more than the matmul itself)
     xk, w0t = x.expand(k, n, x.shape[-1]), ws[0].transpose(1, 2)
-    h = torch.baddbmm(bs[0].unsqueeze(1), xk, w0t) if bs[0] is not None else torch.bmm(xk, w0t)
+    h = torch.bmm(xk, w0t) if bs[0] is None else torch.bmm(xk, w0t).add_(bs[0].unsqueeze(1))
     if len(ws) > 1:
         h = _act_(h, act)
     outs = [h]
@@ -269,7 +270,7 @@ def _ens_fwd(x: Tensor, ws, bs, act: str) -> list[Tensor]:
             h = (h if b is None else h.add_(b.unsqueeze(-1))).transpose(1, 2)
         else:
             wt = w.transpose(1, 2)
-            h = torch.baddbmm(b.unsqueeze(1), h, wt) if b is not None else torch.bmm(h, wt)
+            h = torch.bmm(h, wt) if b is None else torch.bmm(h, wt).add_(b.unsqueeze(1))
         if i < len(ws) - 1:
             h = _act_(h, act)
         outs.append(h)

@@ -325,3 +325,54 @@ def test_start_before_previous_covers_the_hand_over_states():
         sim.close()
     with pytest.raises(ValueError, match="task.start_before_previous must be a distance >= 0 m, got -1"):
         TaskConfig.from_mapping({"start_before_previous": -1})
+
+
+def test_handover_starts_replay_where_the_chair_reached_the_previous_subgoal():
+    """task.handover_start_p: a training episode for subgoal k > 0 may start from a pose where this env's
+    chair reached subgoal k-1 in an earlier training episode (pooled, at most handover_pool_size);
+    with nothing pooled yet, or p = 0, starts stay on the path; bad values are refused."""
+    sim = WheelchairSim(_three_subgoal_world())
+    try:
+        cfg = TaskConfig.from_mapping({"train_scenario_weights": {"a": 1}, "train_subgoal_weights": {"a": [1, 1, 0]},
+                                       "start_lateral_jitter": 0.0, "start_yaw_jitter_deg": 0.0,
+                                       "handover_start_p": 1.0, "handover_pool_size": 3})
+        task = NavigationTask(sim, cfg, RewardConfig())
+        handovers = []
+        while len(handovers) < 5:  # drive straight on from subgoal-0 starts until 5 hand-overs to subgoal 1
+            before = task.handover_starts
+            reading = task.reset()
+            assert task.handover_starts == before or task.index == 1  # only subgoal-1 starts come from the pool
+            if task.index != 0:
+                continue
+            for _ in range(400):
+                reading = sim.step(np.array([1.0, 0.0]))
+                res = task.step(reading)
+                if res.goal_reached:
+                    handovers.append(tuple(float(v) for v in reading["true_pose"][:3]))
+                    break
+                assert not res.terminated
+        pool = task._handover[("a", 1)]
+        assert list(pool) == handovers[-3:]  # the last pool_size hand-overs, nothing else
+        assert all(math.dist(h[:2], (1.0, 0.0)) < 0.5 for h in handovers)  # inside subgoal 0's circle
+        starts, n0 = [], task.handover_starts
+        for _ in range(60):
+            reading = task.reset()
+            if task.index == 1:
+                starts.append(tuple(float(v) for v in reading["true_pose"][:3]))
+        assert starts and task.handover_starts - n0 == len(starts)  # p = 1: every subgoal-1 start
+        for s in starts:  # each one a pooled pose (the chair settles on reset: cm, not metres)
+            assert min(math.dist(s[:2], h[:2]) for h in pool) < 0.02
+        # p = 0: path starts only, nothing pooled
+        off = NavigationTask(sim, TaskConfig.from_mapping({"train_scenario_weights": {"a": 1}}), RewardConfig())
+        for _ in range(3):
+            off.reset()
+            for _ in range(200):
+                if off.step(sim.step(np.array([1.0, 0.0]))).terminated:
+                    break
+        assert off._handover == {} and off.handover_starts == 0
+    finally:
+        sim.close()
+    with pytest.raises(ValueError, match=r"task.handover_start_p must be a probability in \[0, 1\], got 2"):
+        TaskConfig.from_mapping({"handover_start_p": 2})
+    with pytest.raises(ValueError, match="task.handover_pool_size must be an integer >= 1, got 0"):
+        TaskConfig.from_mapping({"handover_pool_size": 0})

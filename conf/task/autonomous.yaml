@@ -20,6 +20,8 @@ task:
   train_scenario_weights: null   # {scenario: weight} for training resets; null: uniform
   train_subgoal_weights: null    # {scenario: [weight per subgoal]}: which subgoal a training start precedes; null: uniform
   train_scenario_start_p: 0.0    # probability that a training episode starts at its scenario's start (as evaluation does)
+  handover_start_p: 0.0          # probability that a start for subgoal k > 0 is a pooled pose where this env reached k-1
+  handover_pool_size: 256        # hand-over poses kept per scenario and subgoal (in memory)
 reward:
   mode: autonomous
   l_d: 5.0

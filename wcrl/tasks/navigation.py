@@ -46,6 +46,14 @@ class TaskConfig:
     # path, i.e. inside k-1's goal circle, where k becomes current in a whole-scenario episode (0: from
     # k-1 on, as before). The goal radius (0.5 m) covers those hand-over states.
     start_before_previous: float = 0.0
+    # probability that a training episode drawn to start before subgoal k > 0 starts instead from
+    # a *hand-over pose*: one where this env's chair itself reached subgoal k-1 in an earlier
+    # training episode (a pool of the last ``handover_pool_size`` per scenario and subgoal, kept in
+    # memory, not in checkpoints: it refills within a few episodes). Those poses are where a
+    # whole-scenario episode hands over to subgoal k, often off the reference path and mid-turn,
+    # which the path-based starts never show. 0: off (as before); no pose pooled yet: a path start.
+    handover_start_p: float = 0.0
+    handover_pool_size: int = 256
     arena_clearance: float = 0.9  # m: start and goals this far from arena obstacles
     eval_start_jitter: float = 0.0  # m: eval resets move the scenario start by up to this (x and y)
     eval_yaw_jitter_deg: float = 0.0  # eval resets turn the start by up to this
@@ -70,6 +78,10 @@ class TaskConfig:
             raise ValueError("stuck_steps must be >= 1")
         if not (isinstance(out.start_before_previous, (int, float)) and 0.0 <= out.start_before_previous < math.inf):
             raise ValueError(f"task.start_before_previous must be a distance >= 0 m, got {out.start_before_previous!r}")
+        if not (isinstance(out.handover_start_p, (int, float)) and 0.0 <= out.handover_start_p <= 1.0):
+            raise ValueError(f"task.handover_start_p must be a probability in [0, 1], got {out.handover_start_p!r}")
+        if not (isinstance(out.handover_pool_size, int) and out.handover_pool_size >= 1):
+            raise ValueError(f"task.handover_pool_size must be an integer >= 1, got {out.handover_pool_size!r}")
         if out.train_scenario_weights is not None:
             w = {str(k): v for k, v in dict(out.train_scenario_weights).items()}
             bad = {k: v for k, v in w.items() if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0}
@@ -126,6 +138,9 @@ class NavigationTask:
         self.subgoals: list[tuple[float, float]] = list(self.scenario.subgoals)
         self.index = 0
         self._episodes = 0
+        # (scenario name, subgoal k) -> poses (x, y, yaw) where subgoal k-1 was reached in training
+        self._handover: dict[tuple[str, int], deque] = {}
+        self.handover_starts = 0  # training resets that started from a pooled hand-over pose
 
     def _scenario_probabilities(self, weights: dict | None) -> np.ndarray | None:
         """Probabilities of the training scenarios from ``train_scenario_weights`` (None: uniform)."""
@@ -199,6 +214,34 @@ class NavigationTask:
         x, y, tangent = point_along(path, s_prev)
         return Pose2D(x, y, tangent)
 
+    def _handover_start(self, scenario: Scenario, k: int) -> Pose2D | None:
+        """With probability ``handover_start_p``, a pooled pose where this env reached subgoal k-1
+        (``None``: draw a path start instead; also when the pool is empty or the chair placed there
+        would touch an obstacle)."""
+        p = self.cfg.handover_start_p
+        if p <= 0 or k == 0 or self.rng.random() >= p:
+            return None
+        pool = self._handover.get((scenario.name, k))
+        if not pool:
+            return None
+        x, y, yaw = pool[int(self.rng.integers(len(pool)))]
+        pose = Pose2D(x, y, yaw)
+        # margin 0: the chair stood there without contact, often closer than the path starts' 5 cm
+        # margin to a wall (in a corridor entrance: what these starts are for)
+        if not self.sim.pose_is_free(pose, margin=0.0):
+            return None
+        self.handover_starts += 1
+        return pose
+
+    def _record_handover(self, reading) -> None:
+        """Pool the pose where a training episode just handed over to subgoal ``self.index``."""
+        key = (self.scenario.name, self.index)
+        pool = self._handover.get(key)
+        if pool is None:
+            pool = self._handover[key] = deque(maxlen=self.cfg.handover_pool_size)
+        x, y, yaw = (float(v) for v in reading["true_pose"][:3])
+        pool.append((x, y, yaw))
+
     def _jittered(self, start: Pose2D) -> Pose2D:
         """The scenario start moved by the eval jitter (evaluation over many episodes, Sec. 3.5.2),
         or unchanged when the jitter is zero or the moved pose is not free."""
@@ -237,7 +280,7 @@ class NavigationTask:
                 k, pose = 0, self._jittered(scenario.start)
             else:
                 k = self._draw(len(scenario.subgoals), self._subgoal_p.get(scenario.name))
-                pose = self._sample_train_start(scenario, k)
+                pose = self._handover_start(scenario, k) or self._sample_train_start(scenario, k)
         else:
             scenario = self.world.scenario(self.cfg.scenario) if self.cfg.scenario else self.world.scenarios[0]
             k, pose = 0, self._jittered(scenario.start)
@@ -295,6 +338,9 @@ class NavigationTask:
             self.index += 1
             finished = self.index >= len(self.subgoals)
             if not finished:  # new goal: restart the progress terms
+                if (cfg.handover_start_p > 0 and cfg.reset_mode == "train" and self.world.procedural is None
+                        and not (crash or overturn)):
+                    self._record_handover(reading)
                 d = self._true_distance(reading)
                 self._window = deque([d], maxlen=rcfg.d_min_window + 1)
         self._prev_d = d
