@@ -135,6 +135,29 @@ def test_segment_success_script(tiny_checkpoint, tmp_path):
         mod.main([str(tiny_checkpoint), "--scenario", "combined", "--episodes", "1"])
 
 
+def test_handover_states_script(tiny_checkpoint):
+    """scripts/handover_states.py: whole-scenario runs list one hand-over per subgoal reached (none after the
+    last), and episodes started from given hand-over poses start there: a pose inside subgoal k's circle
+    reaches it at once, from the pool, every time."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("handover_states", Path(__file__).resolve().parents[1] / "scripts" / "handover_states.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    runs, n_goals = mod.whole_runs(str(tiny_checkpoint), "sc2", 2, seed=3)
+    assert n_goals == 5 and len(runs) == 2
+    for r in runs:
+        assert r["outcome"] in ("success", "crash", "stopped") and 0 <= r["goals"] <= n_goals
+        assert len(r["handovers"]) == min(r["goals"], n_goals - 1)
+    at_goal = (10.45, 5.8, -1.5708)  # subgoal 1 of sc2 (corridor 2, heading south)
+    row = mod.from_handover(str(tiny_checkpoint), "sc2", n_goals, 1, [at_goal], episodes=2, max_steps=5, seed=0)
+    assert row["reached"] == 1.0 and row["from_pool"] == 2
+    far = (8.85, 5.5, 1.5708)  # corridor 1, 2.3 m from subgoal 1 behind the block: not in 5 steps
+    row = mod.from_handover(str(tiny_checkpoint), "sc2", n_goals, 1, [far], episodes=1, max_steps=5, seed=0)
+    assert row["reached"] == 0.0 and row["from_pool"] == 1
+
+
 def test_scan_checkpoints_script(tiny_checkpoint, tmp_path, monkeypatch):
     """scripts/scan_checkpoints.py: every step_<N>.pt in step order, the same start poses for each (same
     weights -> same figures), results cached so a re-run evaluates nothing new; no snapshots is refused."""

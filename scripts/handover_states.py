@@ -1,0 +1,142 @@
+"""Where a policy hands over from one subgoal to the next in whole-scenario runs, and what it does from there.
+
+In a whole-scenario episode (Sec. 3.5.1: a scenario's subgoals in order) subgoal k becomes current
+where the chair enters subgoal k-1's 0.5 m circle: a *hand-over state*, which can lie off the
+reference path, mid-turn, close to a wall. This script runs ``--episodes`` deterministic
+whole-scenario episodes from the scenario start (the tables' 0.1 m / 5 deg start jitter) and prints,
+per subgoal reached, the hand-over poses and their clearance (nearest range reading from the
+chassis), and where and how the episodes ended. With ``--from-handover M`` it then starts M
+deterministic episodes from those recorded poses (at rest; ``task.handover_start_p=1`` with the
+poses as the pool) for each later subgoal and counts how often the chair reaches it ("reached"),
+crashes ("crash") or neither within ``--max-steps`` ("other"): the skill that
+``task.task.handover_start_p`` trains, measured where the policy itself arrives.
+
+    python scripts/handover_states.py policies/sac_wst_rbudget_2m/policy.pt [--scenario sc2] [--episodes 10]
+                                      [--from-handover 12] [--max-steps 600] [--seed 3]
+"""
+from __future__ import annotations
+
+import argparse
+from collections import deque
+
+import numpy as np
+import torch
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from wcrl.evaluate import load_policy
+
+
+def whole_runs(checkpoint: str, scenario: str, episodes: int, seed: int) -> tuple[list[dict], int]:
+    """One dict per episode: ``handovers`` [(k, step, x, y, yaw, clearance)] (k = the subgoal that became
+    current), ``end`` (x, y, yaw), ``outcome`` (success | crash | stopped: stuck or out of time); and the
+    scenario's number of subgoals."""
+    env, policy, _ = load_policy(checkpoint, task_overrides={"reset_mode": "eval", "eval_start_jitter": 0.1,
+                                                             "eval_yaw_jitter_deg": 5.0})
+    try:
+        env.base_env.set_scenario(scenario)
+        env.set_seed(seed)
+        n_goals = len(env.base_env.world.scenario(scenario).subgoals)
+        out = []
+        with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+            for _ in range(episodes):
+                td = env.rollout(env.base_env.task.max_steps, policy, break_when_any_done=True)
+                nxt = td["next"]
+                idx = nxt["subgoal_index"].reshape(-1)
+                pose, clear = nxt["true_pose"], nxt["clearance"].reshape(-1)
+                steps = torch.nonzero(idx[1:] != idx[:-1]).reshape(-1) + 1
+                if idx[0] > 0:
+                    steps = torch.cat([steps.new_zeros(1), steps])
+                handovers = [(int(idx[s]), int(s), *(float(v) for v in pose[s]), float(clear[s]))
+                             for s in steps.tolist() if int(idx[s]) < n_goals]
+                outcome = ("success" if int(idx[-1]) >= n_goals and not bool(nxt["crash"][-1])
+                           else "crash" if bool(nxt["crash"][-1]) else "stopped")
+                out.append({"handovers": handovers, "end": tuple(float(v) for v in pose[-1]), "outcome": outcome,
+                            "goals": int(idx[-1])})
+        return out, n_goals
+    finally:
+        env.close()
+
+
+def from_handover(checkpoint: str, scenario: str, n_goals: int, k: int, poses: list[tuple], episodes: int,
+                  max_steps: int, seed: int) -> dict:
+    """Deterministic episodes for subgoal k of ``n_goals`` started (at rest) from the given hand-over poses in
+    turn: rates of reached / crash / other."""
+    weights = [0.0] * n_goals
+    weights[k] = 1.0
+    env, policy, _ = load_policy(checkpoint, task_overrides={
+        "reset_mode": "train", "train_scenario_weights": {scenario: 1.0}, "train_subgoal_weights": {scenario: weights},
+        "train_scenario_start_p": 0.0, "handover_start_p": 1.0})
+    try:
+        env.set_seed(seed)
+        task = env.base_env.tasks[0]
+        counts = {"reached": 0, "crash": 0, "other": 0}
+        with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+            for ep in range(episodes):
+                task._handover[(scenario, k)] = deque([poses[ep % len(poses)]], maxlen=1)  # this episode's pose
+                td = env.reset()
+                out = "other"
+                if task.index != k:
+                    raise RuntimeError(f"the reset did not start before subgoal {k}")
+                for _ in range(max_steps):
+                    td = env.step(policy(td))
+                    nxt = td["next"]
+                    if int(nxt["subgoal_index"]) > k:
+                        out = "reached"
+                        break
+                    if bool(nxt["crash"]):
+                        out = "crash"
+                        break
+                    if bool(nxt["done"]):
+                        break
+                    td = env.step_mdp(td)
+                counts[out] += 1
+        return {n_: c / episodes for n_, c in counts.items()} | {"episodes": episodes, "from_pool": task.handover_starts}
+    finally:
+        env.close()
+
+
+def main(argv=None) -> dict:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("checkpoint")
+    ap.add_argument("--scenario", default="sc2")
+    ap.add_argument("--episodes", type=int, default=10, help="whole-scenario episodes")
+    ap.add_argument("--from-handover", type=int, default=0, metavar="M",
+                    help="then M episodes from the recorded hand-over poses for each later subgoal")
+    ap.add_argument("--max-steps", type=int, default=600)
+    ap.add_argument("--seed", type=int, default=3)
+    args = ap.parse_args(argv)
+    torch.set_num_threads(1)
+    runs, n_goals = whole_runs(args.checkpoint, args.scenario, args.episodes, args.seed)
+    print(f"{args.checkpoint}: {args.scenario}, {args.episodes} whole-scenario episodes, deterministic")
+    print("| subgoal k (current from) | hand-overs | mean pose (x, y, yaw deg) | clearance min / mean (m) |")
+    print("|---|---|---|---|")
+    by_k: dict[int, list[tuple]] = {}
+    for r in runs:
+        for h in r["handovers"]:
+            by_k.setdefault(h[0], []).append(h)
+    for k in sorted(by_k):
+        hs = np.asarray([h[2:] for h in by_k[k]])
+        print(f"| {k} | {len(hs)} | ({hs[:, 0].mean():.2f}, {hs[:, 1].mean():.2f}, {np.degrees(hs[:, 2]).mean():.0f}) "
+              f"| {hs[:, 3].min():.3f} / {hs[:, 3].mean():.3f} |")
+    print("\n| episode | goals | outcome | end pose (x, y, yaw deg) |")
+    print("|---|---|---|---|")
+    for i, r in enumerate(runs):
+        x, y, yaw = r["end"]
+        print(f"| {i} | {r['goals']}/{n_goals} | {r['outcome']} | ({x:.2f}, {y:.2f}, {np.degrees(yaw):.0f}) |")
+    result = {"runs": runs, "from_handover": {}}
+    if args.from_handover > 0:
+        print(f"\nfrom the recorded hand-over poses (at rest), {args.from_handover} deterministic episodes per subgoal:")
+        print("| subgoal k | reached | crash | other |")
+        print("|---|---|---|---|")
+        for k in sorted(by_k):
+            if k == 0:
+                continue
+            poses = [tuple(h[2:5]) for h in by_k[k]]
+            row = from_handover(args.checkpoint, args.scenario, n_goals, k, poses, args.from_handover, args.max_steps, args.seed)
+            result["from_handover"][k] = row
+            print(f"| {k} | {row['reached']:.0%} | {row['crash']:.0%} | {row['other']:.0%} |")
+    return result
+
+
+if __name__ == "__main__":
+    main()
