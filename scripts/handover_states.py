@@ -23,7 +23,7 @@ import numpy as np
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from wcrl.evaluate import load_policy
+from wcrl.evaluate import load_policy, run_segment
 
 
 def whole_runs(checkpoint: str, scenario: str, episodes: int, seed: int) -> tuple[list[dict], int]:
@@ -70,25 +70,10 @@ def from_handover(checkpoint: str, scenario: str, n_goals: int, k: int, poses: l
         env.set_seed(seed)
         task = env.base_env.tasks[0]
         counts = {"reached": 0, "crash": 0, "other": 0}
-        with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
             for ep in range(episodes):
                 task._handover[(scenario, k)] = deque([poses[ep % len(poses)]], maxlen=1)  # this episode's pose
-                td = env.reset()
-                out = "other"
-                if task.index != k:
-                    raise RuntimeError(f"the reset did not start before subgoal {k}")
-                for _ in range(max_steps):
-                    td = env.step(policy(td))
-                    nxt = td["next"]
-                    if int(nxt["subgoal_index"]) > k:
-                        out = "reached"
-                        break
-                    if bool(nxt["crash"]):
-                        out = "crash"
-                        break
-                    if bool(nxt["done"]):
-                        break
-                    td = env.step_mdp(td)
+                out, _ = run_segment(env, policy, k, max_steps)
                 counts[out] += 1
         return {n_: c / episodes for n_, c in counts.items()} | {"episodes": episodes, "from_pool": task.handover_starts}
     finally:

@@ -18,11 +18,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import numpy as np
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from wcrl.evaluate import load_policy
+from wcrl.evaluate import load_policy, run_segment
 
 
 def segment_success(checkpoint: str, scenario: str, episodes: int, max_steps: int = 600, seed: int = 1,
@@ -48,27 +47,11 @@ def segment_success(checkpoint: str, scenario: str, episodes: int, max_steps: in
         counts = {"reached": 0, "crash": 0, "other": 0}
         trajs = []
         try:
-            with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+            with set_exploration_type(ExplorationType.DETERMINISTIC):
                 for ep in range(episodes):
-                    td = env.reset()
-                    out = "other"
-                    xy = [td["true_pose"][:2].numpy().copy()]
-                    for _ in range(max_steps):
-                        td = env.step(policy(td))
-                        nxt = td["next"]
-                        xy.append(nxt["true_pose"][:2].numpy().copy())
-                        if int(nxt["subgoal_index"]) > k:
-                            out = "reached"
-                            break
-                        if bool(nxt["crash"]):
-                            out = "crash"
-                            break
-                        if bool(nxt["done"]):
-                            break
-                        td = env.step_mdp(td)
+                    out, xy = run_segment(env, policy, k, max_steps)
                     counts[out] += 1
-                    trajs.append({"xy": np.asarray(xy), "label": f"#{ep} {out}",
-                                  "crashes": np.asarray(xy[-1:]) if out == "crash" else None})
+                    trajs.append({"xy": xy, "label": f"#{ep} {out}", "crashes": xy[-1:] if out == "crash" else None})
             task = sc.tasks[k] if k < len(sc.tasks) else None
             if draw is not None:
                 from wcrl.render import render_world

@@ -109,6 +109,31 @@ def run_episodes(env, policy, scenario: str, episodes: int, deterministic: bool)
     return rows
 
 
+def run_segment(env, policy, k: int, max_steps: int) -> tuple[str, np.ndarray]:
+    """One episode from ``env.reset()`` until subgoal ``k`` is reached ("reached"), the chair crashes
+    ("crash") or neither within ``max_steps`` / the episode's end ("other"); returns that outcome and
+    the chair's (x, y) at every step. Exploration as set by the caller (``set_exploration_type``).
+    The per-segment diagnostics (scripts/segment_success.py, scripts/handover_states.py) use it."""
+    td = env.reset()
+    out = "other"
+    xy = [td["true_pose"][:2].numpy().copy()]
+    with torch.no_grad():
+        for _ in range(max_steps):
+            td = env.step(policy(td))
+            nxt = td["next"]
+            xy.append(nxt["true_pose"][:2].numpy().copy())
+            if int(nxt["subgoal_index"]) > k:
+                out = "reached"
+                break
+            if bool(nxt["crash"]):
+                out = "crash"
+                break
+            if bool(nxt["done"]):
+                break
+            td = env.step_mdp(td)
+    return out, np.asarray(xy)
+
+
 def summarise(rows: list[dict], world: str, policy_name: str) -> dict:
     ok = [r for r in rows if r["success"]]
     return {
