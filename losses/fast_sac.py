@@ -30,8 +30,8 @@ hand-written backward, in place of TensorDict, vmap and distribution code differ
 - the K twin critics are one batched MLP over the stacked weights SACLoss holds anyway: each
   layer of all K critics is one ``torch.bmm``, the bias added in place afterwards (``baddbmm`` /
   ``addmm`` first copy the broadcast bias into the fresh, cache-cold output: ~0.3 ms per
-  [2, 512, 256] layer on one core, about 3 % of the update); Q(s, a) and Q(s, a~) go through the online critics in one call (2B rows),
-  Qbar(s', a') through the target critics in another;
+  [2, 512, 256] layer on one core, about 3 % of the update); Q(s, a) and Q(s, a~) go through the
+  online critics in one call (2B rows), Qbar(s', a') through the target critics in another;
 - the actor runs once, on the concatenated batch [s'; s];
 - layers with a thin output (the Q heads, the actor's head) are computed as W @ h^T and the
   first layers (few inputs) with the bias folded into the matmul (a ones column): MKL is several

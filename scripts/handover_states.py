@@ -17,44 +17,35 @@ crashes ("crash") or neither within ``--max-steps`` ("other"): the skill that
 from __future__ import annotations
 
 import argparse
-from collections import deque
-
 import numpy as np
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from wcrl.evaluate import load_policy, run_segment
+from wcrl.evaluate import load_policy, run_episodes, run_segment
 
 
 def whole_runs(checkpoint: str, scenario: str, episodes: int, seed: int) -> tuple[list[dict], int]:
-    """One dict per episode: ``handovers`` [(k, step, x, y, yaw, clearance)] (k = the subgoal that became
-    current), ``end`` (x, y, yaw), ``outcome`` (success | crash | stopped: stuck or out of time); and the
-    scenario's number of subgoals."""
+    """One dict per episode (``wcrl.evaluate.run_episodes``, deterministic): ``handovers``
+    [(k, step, x, y, yaw, clearance)] (k = the subgoal that became current), ``end`` (x, y, yaw),
+    ``outcome`` (success | crash | stopped: stuck or out of time), ``goals``; and the scenario's number of
+    subgoals."""
     env, policy, _ = load_policy(checkpoint, task_overrides={"reset_mode": "eval", "eval_start_jitter": 0.1,
                                                              "eval_yaw_jitter_deg": 5.0})
     try:
-        env.base_env.set_scenario(scenario)
         env.set_seed(seed)
-        n_goals = len(env.base_env.world.scenario(scenario).subgoals)
-        out = []
-        with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
-            for _ in range(episodes):
-                td = env.rollout(env.base_env.task.max_steps, policy, break_when_any_done=True)
-                nxt = td["next"]
-                idx = nxt["subgoal_index"].reshape(-1)
-                pose, clear = nxt["true_pose"], nxt["clearance"].reshape(-1)
-                steps = torch.nonzero(idx[1:] != idx[:-1]).reshape(-1) + 1
-                if idx[0] > 0:
-                    steps = torch.cat([steps.new_zeros(1), steps])
-                handovers = [(int(idx[s]), int(s), *(float(v) for v in pose[s]), float(clear[s]))
-                             for s in steps.tolist() if int(idx[s]) < n_goals]
-                outcome = ("success" if int(idx[-1]) >= n_goals and not bool(nxt["crash"][-1])
-                           else "crash" if bool(nxt["crash"][-1]) else "stopped")
-                out.append({"handovers": handovers, "end": tuple(float(v) for v in pose[-1]), "outcome": outcome,
-                            "goals": int(idx[-1])})
-        return out, n_goals
+        rows = run_episodes(env, policy, scenario, episodes, deterministic=True)
     finally:
         env.close()
+    out = []
+    for r in rows:
+        tr, n_goals = r["trace"], r["n_goals"]
+        idx = tr["subgoal_index"]
+        steps = [int(s) for s in np.flatnonzero(np.diff(idx, prepend=0)) if idx[s] < n_goals]
+        out.append({"handovers": [(int(idx[s]), s, *(float(v) for v in tr["pose"][s]), float(tr["clearance"][s]))
+                                  for s in steps],
+                    "end": tuple(float(v) for v in tr["pose"][-1]), "goals": r["goals_reached"],
+                    "outcome": "success" if r["success"] else "crash" if r["collisions"] else "stopped"})
+    return out, rows[0]["n_goals"]
 
 
 def from_handover(checkpoint: str, scenario: str, n_goals: int, k: int, poses: list[tuple], episodes: int,
@@ -72,7 +63,9 @@ def from_handover(checkpoint: str, scenario: str, n_goals: int, k: int, poses: l
         counts = {"reached": 0, "crash": 0, "other": 0}
         with set_exploration_type(ExplorationType.DETERMINISTIC):
             for ep in range(episodes):
-                task._handover[(scenario, k)] = deque([poses[ep % len(poses)]], maxlen=1)  # this episode's pose
+                pool = task.handover_pool(scenario, k)  # this episode's pose only
+                pool.clear()
+                pool.append(poses[ep % len(poses)])
                 out, _ = run_segment(env, policy, k, max_steps)
                 counts[out] += 1
         return {n_: c / episodes for n_, c in counts.items()} | {"episodes": episodes, "from_pool": task.handover_starts}

@@ -105,6 +105,9 @@ def run_episodes(env, policy, scenario: str, episodes: int, deterministic: bool)
                 "reward": float(nxt["reward"].sum()), "mean_clearance_m": float(nxt["clearance"].mean()),
                 "safety_stops": int(td["safety_stop"].sum()) if "safety_stop" in td.keys() else 0,
                 "xy": nxt["true_pose"][:, :2].numpy(), "crash_xy": nxt["true_pose"][nxt["crash"].squeeze(-1), :2].numpy(),
+                # per step, after it: (x, y, yaw), nearest range reading, subgoals reached so far
+                "trace": {"pose": nxt["true_pose"].numpy(), "clearance": nxt["clearance"].reshape(-1).numpy(),
+                          "subgoal_index": nxt["subgoal_index"].reshape(-1).numpy()},
             })
     return rows
 
@@ -154,7 +157,7 @@ def write_tables(summary: list[dict], episodes: list[dict], out: Path, extra: di
         w = csv.DictWriter(fh, fieldnames=SUMMARY_COLUMNS)
         w.writeheader()
         w.writerows(summary)
-    cols = [c for c in episodes[0] if c not in ("xy", "crash_xy")] if episodes else []
+    cols = [c for c in episodes[0] if c not in ("xy", "crash_xy", "trace")] if episodes else []
     with open(out / "eval_episodes.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=cols)
         w.writeheader()

@@ -221,7 +221,7 @@ class NavigationTask:
         p = self.cfg.handover_start_p
         if p <= 0 or k == 0 or self.rng.random() >= p:
             return None
-        pool = self._handover.get((scenario.name, k))
+        pool = self.handover_pool(scenario.name, k)
         if not pool:
             return None
         x, y, yaw = pool[int(self.rng.integers(len(pool)))]
@@ -233,14 +233,13 @@ class NavigationTask:
         self.handover_starts += 1
         return pose
 
-    def _record_handover(self, reading) -> None:
-        """Pool the pose where a training episode just handed over to subgoal ``self.index``."""
-        key = (self.scenario.name, self.index)
-        pool = self._handover.get(key)
-        if pool is None:
-            pool = self._handover[key] = deque(maxlen=self.cfg.handover_pool_size)
-        x, y, yaw = (float(v) for v in reading["true_pose"][:3])
-        pool.append((x, y, yaw))
+    def handover_pool(self, scenario: str, k: int) -> deque:
+        """The pooled (x, y, yaw) where this env's chair reached subgoal k-1 of ``scenario`` in training
+        (``handover_start_p`` draws from it; a diagnostic may fill it with poses of its own)."""
+        key = (scenario, k)
+        if key not in self._handover:
+            self._handover[key] = deque(maxlen=self.cfg.handover_pool_size)
+        return self._handover[key]
 
     def _jittered(self, start: Pose2D) -> Pose2D:
         """The scenario start moved by the eval jitter (evaluation over many episodes, Sec. 3.5.2),
@@ -338,9 +337,9 @@ class NavigationTask:
             self.index += 1
             finished = self.index >= len(self.subgoals)
             if not finished:  # new goal: restart the progress terms
-                if (cfg.handover_start_p > 0 and cfg.reset_mode == "train" and self.world.procedural is None
-                        and not (crash or overturn)):
-                    self._record_handover(reading)
+                if cfg.handover_start_p > 0 and cfg.reset_mode == "train" and self.world.procedural is None and not overturn:
+                    self.handover_pool(self.scenario.name, self.index).append(
+                        tuple(float(v) for v in reading["true_pose"][:3]))
                 d = self._true_distance(reading)
                 self._window = deque([d], maxlen=rcfg.d_min_window + 1)
         self._prev_d = d
