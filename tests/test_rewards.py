@@ -376,3 +376,42 @@ def test_handover_starts_replay_where_the_chair_reached_the_previous_subgoal():
         TaskConfig.from_mapping({"handover_start_p": 2})
     with pytest.raises(ValueError, match="task.handover_pool_size must be an integer >= 1, got 0"):
         TaskConfig.from_mapping({"handover_pool_size": 0})
+
+
+def test_turn_starts_place_the_chair_mid_turn_at_the_paths_turns_in_place():
+    """task.turn_start_p: a training start for subgoal k may be placed at a turn in place of the reference
+    path inside k's start range (a 180-degree turn drawn as two vertices, as in the lift, counts once),
+    heading drawn along the turn; subgoals without such a turn, and p = 0, keep their path starts."""
+    world = parse_world({
+        "name": "uturn", "bounds": [-4, -3, 5, 3],
+        "scenarios": [{"name": "u", "start": {"x": -2.0, "y": 0.0, "yaw_deg": 0},
+                       "subgoals": [[2.0, 0.0], [-1.0, 0.3]],
+                       "path": [[-2.0, 0.0], [2.0, 0.0], [2.0, 0.08], [-1.0, 0.3]]}],
+    })
+    sim = WheelchairSim(world)
+    try:
+        cfg = TaskConfig.from_mapping({"train_subgoal_weights": {"u": [0, 1]}, "turn_start_p": 1.0})
+        task = NavigationTask(sim, cfg, RewardConfig())
+        sc = world.scenarios[0]
+        assert task.path_turns(sc, 0) == []  # the turn lies past subgoal 0's start range
+        (x, y, heading_in, total), = task.path_turns(sc, 1)
+        assert (x, y, heading_in) == (2.0, 0.0, 0.0)
+        assert total == pytest.approx(math.atan2(0.22, -3.0), abs=1e-9)  # 90 + 85.8 deg, counter-clockwise
+        yaws = []
+        for _ in range(40):
+            pose = task.reset()["true_pose"]
+            assert task.index == 1 and math.dist(pose[:2], (2.0, 0.0)) < 0.05 * math.sqrt(2) + 0.02
+            yaws.append(math.atan2(math.sin(pose[2]), math.cos(pose[2])))
+        assert task.turn_starts == 40
+        assert all(-0.05 <= a <= total + 0.05 for a in yaws) and min(yaws) < 0.8 and max(yaws) > 2.3  # spread along it
+        off = NavigationTask(sim, TaskConfig.from_mapping({"train_subgoal_weights": {"u": [0, 1]}}), RewardConfig())
+        xs = [float(off.reset()["true_pose"][0]) for _ in range(20)]
+        assert off.turn_starts == 0 and min(xs) < 1.0  # path starts, spread along the way back
+    finally:
+        sim.close()
+    with pytest.raises(ValueError, match=r"task.turn_start_p must be a probability in \[0, 1\], got -0.1"):
+        TaskConfig.from_mapping({"turn_start_p": -0.1})
+    with pytest.raises(ValueError, match="task.turn_start_min_deg must be in"):
+        TaskConfig.from_mapping({"turn_start_min_deg": 0})
+    with pytest.raises(ValueError, match="task.turn_start_jitter must be >= 0"):
+        TaskConfig.from_mapping({"turn_start_jitter": -1})

@@ -22,6 +22,9 @@ task:
   train_scenario_start_p: 0.0    # probability that a training episode starts at its scenario's start (as evaluation does)
   handover_start_p: 0.0          # probability that a start for subgoal k > 0 is a pooled pose where this env reached k-1
   handover_pool_size: 256        # hand-over poses kept per scenario and subgoal (in memory)
+  turn_start_p: 0.0              # probability that a start is mid-turn at a turn in place of the path (heading along the turn)
+  turn_start_min_deg: 100.0      # what counts as a turn in place: the path turns this much within 0.25 m
+  turn_start_jitter: 0.05        # m: turn starts move by up to this (x and y)
 reward:
   mode: autonomous
   l_d: 5.0

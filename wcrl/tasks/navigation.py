@@ -54,6 +54,16 @@ class TaskConfig:
     # which the path-based starts never show. 0: off (as before); no pose pooled yet: a path start.
     handover_start_p: float = 0.0
     handover_pool_size: int = 256
+    # probability that a training start for subgoal k is placed at a *turn in place* of the reference
+    # path (a vertex where the path turns by at least ``turn_start_min_deg`` within 0.25 m: the
+    # vestibule, the lift, the bay) with its heading drawn uniformly along that turn, i.e. mid-turn:
+    # the path starts place the chair on the path's straight stretches with their tangent, so a
+    # 180-degree turn in the lift is never started part-done (a reverse curriculum over the turn).
+    # Position moved by up to ``turn_start_jitter`` (x and y). Only subgoals whose start range holds
+    # such a turn; others keep their path starts. 0: off (as before).
+    turn_start_p: float = 0.0
+    turn_start_min_deg: float = 100.0
+    turn_start_jitter: float = 0.05
     arena_clearance: float = 0.9  # m: start and goals this far from arena obstacles
     eval_start_jitter: float = 0.0  # m: eval resets move the scenario start by up to this (x and y)
     eval_yaw_jitter_deg: float = 0.0  # eval resets turn the start by up to this
@@ -90,6 +100,12 @@ class TaskConfig:
             if not any(v > 0 for v in w.values()):
                 raise ValueError(f"task.train_scenario_weights gives no scenario a positive weight: {w}")
             out.train_scenario_weights = w
+        if not (isinstance(out.turn_start_p, (int, float)) and 0.0 <= out.turn_start_p <= 1.0):
+            raise ValueError(f"task.turn_start_p must be a probability in [0, 1], got {out.turn_start_p!r}")
+        if not (0.0 < out.turn_start_min_deg <= 360.0):
+            raise ValueError(f"task.turn_start_min_deg must be in (0, 360], got {out.turn_start_min_deg!r}")
+        if out.turn_start_jitter < 0:
+            raise ValueError(f"task.turn_start_jitter must be >= 0, got {out.turn_start_jitter!r}")
         if not (isinstance(out.train_scenario_start_p, (int, float)) and 0.0 <= out.train_scenario_start_p <= 1.0):
             raise ValueError(f"task.train_scenario_start_p must be a probability in [0, 1], got {out.train_scenario_start_p!r}")
         if out.train_subgoal_weights is not None:
@@ -141,6 +157,9 @@ class NavigationTask:
         # (scenario name, subgoal k) -> poses (x, y, yaw) where subgoal k-1 was reached in training
         self._handover: dict[tuple[str, int], deque] = {}
         self.handover_starts = 0  # training resets that started from a pooled hand-over pose
+        self.turn_starts = 0  # training resets that started mid-turn (turn_start_p)
+        self._ranges: dict[tuple[str, int], tuple[float, float, float]] = {}
+        self._turns: dict[tuple[str, int], list] = {}
 
     def _scenario_probabilities(self, weights: dict | None) -> np.ndarray | None:
         """Probabilities of the training scenarios from ``train_scenario_weights`` (None: uniform)."""
@@ -181,7 +200,12 @@ class NavigationTask:
         """Evaluation scenario for the following resets (``reset_mode='eval'``)."""
         self.cfg.scenario = None if name is None else self.world.scenario(name).name
 
-    def _sample_train_start(self, scenario: Scenario, k: int) -> Pose2D:
+    def _start_range(self, scenario: Scenario, k: int) -> tuple[float, float, float]:
+        """Arc-length range [lo, hi] of the reference path where training starts for subgoal k lie, and
+        the arc length of subgoal k-1 (0 for k = 0)."""
+        key = (scenario.name, k)
+        if key in self._ranges:
+            return self._ranges[key]
         path = list(scenario.path)
         goal = scenario.subgoals[k]
         # arc-length positions of the subgoals along the reference path
@@ -201,6 +225,12 @@ class NavigationTask:
         lo, hi = s_prev, max(s_prev, s_goal - self.cfg.start_goal_clearance)
         if k > 0:  # the hand-over states inside subgoal k-1's circle (start_before_previous)
             lo = max(0.0, s_prev - float(self.cfg.start_before_previous))
+        self._ranges[key] = (lo, hi, s_prev)
+        return self._ranges[key]
+
+    def _sample_train_start(self, scenario: Scenario, k: int) -> Pose2D:
+        path = list(scenario.path)
+        lo, hi, s_prev = self._start_range(scenario, k)
         for _ in range(20):
             s = float(self.rng.uniform(lo, hi)) if hi > lo else lo
             x, y, tangent = point_along(path, s)
@@ -213,6 +243,55 @@ class NavigationTask:
             return scenario.start
         x, y, tangent = point_along(path, s_prev)
         return Pose2D(x, y, tangent)
+
+    def path_turns(self, scenario: Scenario, k: int) -> list[tuple[float, float, float, float]]:
+        """The turns in place of ``scenario``'s reference path inside subgoal k's start range:
+        (x, y, heading in, signed turn) per vertex where the path turns by at least
+        ``turn_start_min_deg`` within 0.25 m (a 180-degree turn drawn as two vertices counts once, at
+        the first)."""
+        key = (scenario.name, k)
+        if key in self._turns:
+            return self._turns[key]
+        path = list(scenario.path)
+        arcs, headings = [0.0], []
+        for a, b in zip(path[:-1], path[1:]):
+            arcs.append(arcs[-1] + math.dist(a, b))
+            headings.append(math.atan2(b[1] - a[1], b[0] - a[0]))
+        bend = [0.0] + [math.atan2(math.sin(h1 - h0), math.cos(h1 - h0)) for h0, h1 in zip(headings[:-1], headings[1:])]
+        lo, hi, _ = self._start_range(scenario, k)
+        out, i, min_turn = [], 1, math.radians(self.cfg.turn_start_min_deg)
+        while i < len(path) - 1:
+            j, total = i, 0.0
+            while j < len(path) - 1 and arcs[j] - arcs[i] <= 0.25:
+                total += bend[j]
+                j += 1
+            if abs(total) >= min_turn and lo <= arcs[i] <= hi + 1e-9:
+                out.append((path[i][0], path[i][1], headings[i - 1], total))
+                i = j
+            else:
+                i += 1
+        self._turns[key] = out
+        return out
+
+    def _turn_start(self, scenario: Scenario, k: int) -> Pose2D | None:
+        """With probability ``turn_start_p``, a pose at one of the turns in place of subgoal k's start
+        range (:meth:`path_turns`), heading uniformly along the turn (``None``: no such turn, or no free
+        pose found)."""
+        p = self.cfg.turn_start_p
+        if p <= 0 or self.rng.random() >= p:
+            return None
+        turns = self.path_turns(scenario, k)
+        if not turns:
+            return None
+        x, y, heading_in, total = turns[int(self.rng.integers(len(turns)))]
+        j = self.cfg.turn_start_jitter
+        for _ in range(20):
+            dx, dy = self.rng.uniform(-1, 1, size=2) * j
+            pose = Pose2D(x + float(dx), y + float(dy), heading_in + float(self.rng.uniform(0, 1)) * total)
+            if self.sim.pose_is_free(pose, margin=0.0):  # the path's turn spots fit with cm to spare
+                self.turn_starts += 1
+                return pose
+        return None
 
     def _handover_start(self, scenario: Scenario, k: int) -> Pose2D | None:
         """With probability ``handover_start_p``, a pooled pose where this env reached subgoal k-1
@@ -279,7 +358,8 @@ class NavigationTask:
                 k, pose = 0, self._jittered(scenario.start)
             else:
                 k = self._draw(len(scenario.subgoals), self._subgoal_p.get(scenario.name))
-                pose = self._handover_start(scenario, k) or self._sample_train_start(scenario, k)
+                pose = (self._handover_start(scenario, k) or self._turn_start(scenario, k)
+                        or self._sample_train_start(scenario, k))
         else:
             scenario = self.world.scenario(self.cfg.scenario) if self.cfg.scenario else self.world.scenarios[0]
             k, pose = 0, self._jittered(scenario.start)
