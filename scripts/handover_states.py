@@ -21,7 +21,7 @@ import numpy as np
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from wcrl.evaluate import load_policy, run_episodes, run_segment
+from wcrl.evaluate import eval_task_overrides, load_policy, run_episodes, run_segment
 
 
 def whole_runs(checkpoint: str, scenario: str, episodes: int, seed: int) -> tuple[list[dict], int]:
@@ -29,8 +29,7 @@ def whole_runs(checkpoint: str, scenario: str, episodes: int, seed: int) -> tupl
     [(k, step, x, y, yaw, clearance)] (k = the subgoal that became current), ``end`` (x, y, yaw),
     ``outcome`` (success | crash | stopped: stuck or out of time), ``goals``; and the scenario's number of
     subgoals."""
-    env, policy, _ = load_policy(checkpoint, task_overrides={"reset_mode": "eval", "eval_start_jitter": 0.1,
-                                                             "eval_yaw_jitter_deg": 5.0})
+    env, policy, _ = load_policy(checkpoint, task_overrides=eval_task_overrides())
     try:
         env.set_seed(seed)
         rows = run_episodes(env, policy, scenario, episodes, deterministic=True)

@@ -4,7 +4,7 @@ The in-training evaluation (5 episodes) is a noisy selector, and on the WST trac
 between 0 % and 100 % on Sc.1 from one 25k-step checkpoint to the next. This script runs each
 ``checkpoints/step_<N>.pt`` of a run (and ``best.pt`` / ``last.pt`` with ``--all``) for
 ``--episodes`` deterministic episodes per scenario from the scenario starts with the tables'
-jitter (0.1 m / 5 deg, as ``wcrl.evaluate``), the same start poses for every checkpoint
+jitter (conf/evaluate.yaml: 0.1 m / 5 deg, as ``wcrl.evaluate``), the same start poses for every checkpoint
 (``--seed``), and prints full success, goal success and collisions per scenario. Results are cached
 in ``<run>/checkpoints/scan.json`` (keyed by file, size, mtime and the settings), so a re-run during
 training only evaluates the new snapshots. The ranking: mean full success over the scenarios,
@@ -24,7 +24,7 @@ import numpy as np
 import torch
 
 from wcrl.checkpoint import write_text_atomic
-from wcrl.evaluate import load_policy, run_episodes, summarise
+from wcrl.evaluate import eval_task_overrides, load_policy, run_episodes, summarise
 
 
 def checkpoints(run: Path, min_step: int = 0, include_named: bool = False) -> list[Path]:
@@ -43,7 +43,7 @@ def checkpoints(run: Path, min_step: int = 0, include_named: bool = False) -> li
 
 def scan_one(path: Path, scenarios: list[str], episodes: int, seed: int) -> dict:
     """{scenario: {full_success, goal_success, collisions}} (``wcrl.evaluate.summarise``'s figures)."""
-    env, policy, _ = load_policy(path, task_overrides={"reset_mode": "eval", "eval_start_jitter": 0.1, "eval_yaw_jitter_deg": 5.0})
+    env, policy, _ = load_policy(path, task_overrides=eval_task_overrides())
     try:
         env.set_seed(seed)
         out = {}
@@ -92,7 +92,9 @@ def main(argv=None) -> list[dict]:
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
     rows = scan(args.run, args.scenarios, args.episodes, args.seed, args.min_step, args.all)
-    print(f"{args.run}: {args.episodes} deterministic episodes per scenario from the starts (0.1 m / 5 deg jitter, seed {args.seed})")
+    j = eval_task_overrides()
+    print(f"{args.run}: {args.episodes} deterministic episodes per scenario from the starts "
+          f"({j['eval_start_jitter']:g} m / {j['eval_yaw_jitter_deg']:g} deg jitter, seed {args.seed})")
     print("| checkpoint | step | " + " | ".join(f"{s} full / goals / coll" for s in args.scenarios) + " |")
     print("|---|---|" + "---|" * len(args.scenarios))
     for r in rows:

@@ -170,9 +170,19 @@ def write_tables(summary: list[dict], episodes: list[dict], out: Path, extra: di
     (out / "eval_summary.json").write_text(json.dumps({"summary": summary, "latency": extra}, indent=2))
 
 
+def eval_task_overrides(e: DictConfig | None = None) -> dict:
+    """The task overrides of a table run: evaluation resets with the ``eval`` group's start jitter
+    (``conf/evaluate.yaml``: 0.1 m / 5 deg); ``e`` defaults to that file's ``eval`` node, so diagnostic
+    scripts start their episodes as the tables do."""
+    if e is None:
+        from .config import compose
+        e = compose("evaluate").eval
+    return {"reset_mode": "eval", "eval_start_jitter": float(e.start_jitter), "eval_yaw_jitter_deg": float(e.yaw_jitter_deg)}
+
+
 def evaluate(cfg: DictConfig, out_dir: Path) -> dict:
     e = cfg.eval
-    overrides = {"reset_mode": "eval", "eval_start_jitter": float(e.start_jitter), "eval_yaw_jitter_deg": float(e.yaw_jitter_deg)}
+    overrides = eval_task_overrides(e)
     if e.max_steps:
         overrides["max_steps"] = int(e.max_steps)
     env, policy, pcfg = load_policy(cfg.checkpoint, cfg.world, overrides)
