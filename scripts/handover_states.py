@@ -13,6 +13,10 @@ crashes ("crash") or neither within ``--max-steps`` ("other"): the skill that
 
     python scripts/handover_states.py policies/sac_wst_rbudget_2m/policy.pt [--scenario sc2] [--episodes 10]
                                       [--from-handover 12] [--max-steps 600] [--seed 3]
+    python scripts/handover_states.py <checkpoint> --from-pose 14.88,2.74,-10 --from-pose 14.88,2.78,90 --subgoal 4
+
+With ``--from-pose`` (repeatable) it skips the whole runs and starts the episodes for ``--subgoal``
+from the given poses instead (e.g. the lift's turn point at the start and in the middle of the turn).
 """
 from __future__ import annotations
 
@@ -21,7 +25,8 @@ import numpy as np
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from wcrl.evaluate import eval_task_overrides, load_policy, run_episodes, run_segment
+from wcrl.evaluate import eval_task_overrides, load_checkpoint, load_policy, policy_config, run_episodes, run_segment
+from wcrl.sim.world import load_world
 
 
 def whole_runs(checkpoint: str, scenario: str, episodes: int, seed: int) -> tuple[list[dict], int]:
@@ -72,6 +77,26 @@ def from_handover(checkpoint: str, scenario: str, n_goals: int, k: int, poses: l
         env.close()
 
 
+def from_poses(ap: argparse.ArgumentParser, args) -> dict:
+    """``--from-pose``: success for ``--subgoal`` from the given poses (no whole-scenario runs)."""
+    try:
+        poses = [tuple(float(v) for v in p.split(",")) for p in args.from_pose]
+    except ValueError:
+        ap.error(f"--from-pose takes X,Y,YAW_DEG, got {args.from_pose}")
+    if any(len(p) != 3 for p in poses):
+        ap.error(f"--from-pose takes X,Y,YAW_DEG, got {args.from_pose}")
+    wcfg = policy_config(load_checkpoint(args.checkpoint)).world
+    n_goals = len(load_world(wcfg.get("file") or wcfg.name).scenario(args.scenario).subgoals)
+    if args.subgoal is None or not 0 < args.subgoal < n_goals:
+        ap.error(f"--from-pose needs --subgoal K with 0 < K < {n_goals} ({args.scenario}'s subgoals)")
+    poses = [(x, y, float(np.radians(yaw))) for x, y, yaw in poses]
+    m = args.from_handover or 6
+    row = from_handover(args.checkpoint, args.scenario, n_goals, args.subgoal, poses, m, args.max_steps, args.seed)
+    print(f"{args.checkpoint}: {args.scenario} subgoal {args.subgoal} from {len(poses)} pose(s), {m} deterministic "
+          f"episodes: reached {row['reached']:.0%}, crash {row['crash']:.0%}, other {row['other']:.0%}")
+    return {"from_pose": row}
+
+
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("checkpoint")
@@ -81,8 +106,14 @@ def main(argv=None) -> dict:
                     help="then M episodes from the recorded hand-over poses for each later subgoal")
     ap.add_argument("--max-steps", type=int, default=600)
     ap.add_argument("--seed", type=int, default=3)
+    ap.add_argument("--from-pose", action="append", default=[], metavar="X,Y,YAW_DEG",
+                    help="(repeatable) skip the whole runs: --from-handover M (default 6) episodes for --subgoal "
+                         "from these poses in turn, e.g. the lift's turn point 14.88,2.74,-10")
+    ap.add_argument("--subgoal", type=int, default=None, metavar="K", help="with --from-pose: the subgoal to reach")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
+    if args.from_pose:
+        return from_poses(ap, args)
     runs, n_goals = whole_runs(args.checkpoint, args.scenario, args.episodes, args.seed)
     print(f"{args.checkpoint}: {args.scenario}, {args.episodes} whole-scenario episodes, deterministic")
     print("| subgoal k (current from) | hand-overs | mean pose (x, y, yaw deg) | clearance min / mean (m) |")

@@ -135,7 +135,7 @@ def test_segment_success_script(tiny_checkpoint, tmp_path):
         mod.main([str(tiny_checkpoint), "--scenario", "combined", "--episodes", "1"])
 
 
-def test_handover_states_script(tiny_checkpoint):
+def test_handover_states_script(tiny_checkpoint, capsys):
     """scripts/handover_states.py: whole-scenario runs list one hand-over per subgoal reached (none after the
     last), and episodes started from given hand-over poses start there: a pose inside subgoal k's circle
     reaches it at once, from the pool, every time."""
@@ -156,6 +156,15 @@ def test_handover_states_script(tiny_checkpoint):
     far = (8.85, 5.5, 1.5708)  # corridor 1, 2.3 m from subgoal 1 behind the block: not in 5 steps
     row = mod.from_handover(str(tiny_checkpoint), "sc2", n_goals, 1, [far], episodes=1, max_steps=5, seed=0)
     assert row["reached"] == 0.0 and row["from_pool"] == 1
+    # --from-pose: the same from the command line (yaw in degrees), no whole runs
+    out = mod.main([str(tiny_checkpoint), "--from-pose", "10.45,5.8,-90", "--subgoal", "1", "--from-handover", "2",
+                    "--max-steps", "5"])
+    assert out["from_pose"]["reached"] == 1.0 and out["from_pose"]["episodes"] == 2
+    for bad, why in ((["--from-pose", "10.45,5.8", "--subgoal", "1"], "takes X,Y,YAW_DEG"),
+                     (["--from-pose", "10.45,5.8,0", "--subgoal", "5"], "needs --subgoal K with 0 < K < 5")):
+        with pytest.raises(SystemExit):
+            mod.main([str(tiny_checkpoint), *bad])
+        assert why in capsys.readouterr().err
 
 
 def test_scan_checkpoints_script(tiny_checkpoint, tmp_path, monkeypatch):
