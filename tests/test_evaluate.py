@@ -261,3 +261,20 @@ def test_ship_policy_writes_nothing_until_the_evaluation_succeeds(tiny_checkpoin
         ship.main([*args[:9], "def", *args[10:], "--which", "other.pt"])
     assert {p.relative_to(dest): p.read_bytes() for p in dest.rglob("*") if p.is_file()} == before
     assert sorted(p.name for p in pol.iterdir()) == ["manifest.yaml", "tiny"]
+
+
+def test_turn_window_script():
+    """scripts/turn_window.py: the lift's 180-degree turn fits around its turn point and not where the
+    policy hands over to subgoal 11 (0.44 m short of it); bad arguments are refused."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("turn_window", Path(__file__).resolve().parents[1] / "scripts" / "turn_window.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out = mod.main(["--at", "14.8,2.75", "--half", "0.02", "--from", "-10", "--to", "184", "--step", "8"])
+    assert out["feasible"] == out["cells"] == 9
+    out = mod.main(["--at", "14.44,2.97", "--half", "0.02", "--from", "-10", "--to", "184", "--step", "8"])
+    assert out["feasible"] == 0 and "x" not in out
+    with pytest.raises(SystemExit):
+        mod.main(["--at", "14.8", "--from", "0", "--to", "90"])
