@@ -1,6 +1,7 @@
 """Regenerate Table 3.4 (RL and RL(safe), training and unseen env) from a checkpoint.
 
     python scripts/table3_4.py [--checkpoint policies/sac_wst/best.pt] [--episodes 100] [--out docs/results]
+                               [--from-shipped | --dwa-from-shipped]
 
 Writes ``table3_4.md`` (wcrl's numbers with the thesis's in brackets) and, per world and variant,
 the evaluation folder (summary, episodes, trajectories on the map). The DWA rows come from
@@ -22,7 +23,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def dwa_summary(world: str, args, out: Path) -> list[dict]:
     """The DWA rows (wcrl.baselines.run_planner): stored under docs/results/planners with
     ``--from-shipped``, else run with ``--planner-episodes`` episodes (start jitter 0.1 m / 5 deg)."""
-    if args.from_shipped:
+    if args.from_shipped or args.dwa_from_shipped:
         stored = ROOT / "docs" / "results" / "planners" / f"dwa_{world}" / "eval_summary.json"
         return json.loads(stored.read_text())["summary"] if stored.exists() else []
     from wcrl.baselines.run_planner import run
@@ -43,6 +44,8 @@ def main(argv=None) -> str:
     ap.add_argument("--from-shipped", action="store_true",
                     help="RL rows from the evaluations ship_policy.py stored beside the checkpoint, RL(safe) rows from an "
                          "earlier run's folders under --out, DWA rows from docs/results/planners: nothing is run")
+    ap.add_argument("--dwa-from-shipped", action="store_true",
+                    help="only the DWA rows from docs/results/planners (the RL rows are run)")
     args = ap.parse_args(argv)
     ckpt = args.checkpoint or str(ROOT / load_manifest(ROOT / "policies" / "manifest.yaml")["baseline"])
     out = Path(args.out)

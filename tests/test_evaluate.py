@@ -278,3 +278,26 @@ def test_turn_window_script():
     assert out["feasible"] == 0 and "x" not in out
     with pytest.raises(SystemExit):
         mod.main(["--at", "14.8", "--from", "0", "--to", "90"])
+
+
+def test_table3_4_script_runs_the_rl_rows_and_reads_the_shipped_dwa_rows(tiny_checkpoint, tmp_path):
+    """scripts/table3_4.py --dwa-from-shipped: the RL and RL(safe) rows evaluated from the checkpoint (one
+    folder per world and variant), the DWA rows the stored planner runs of docs/results/planners."""
+    import importlib.util
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = importlib.util.spec_from_file_location("table3_4", root / "scripts" / "table3_4.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    text = mod.main(["--checkpoint", str(tiny_checkpoint), "--episodes", "1", "--max-steps", "10",
+                     "--dwa-from-shipped", "--out", str(tmp_path)])
+    for world in ("wst_train", "wst_unseen"):
+        for v in ("rl", "safe"):
+            s = json.loads((tmp_path / "table3_4" / f"{world}_{v}" / "eval_summary.json").read_text())["summary"]
+            assert [r["episodes"] for r in s] == [1, 1]
+        assert not (tmp_path / "table3_4" / f"{world}_dwa").exists()  # not run
+    dwa = json.loads((root / "docs" / "results" / "planners" / "dwa_wst_unseen" / "eval_summary.json").read_text())["summary"]
+    row = next(line for line in text.splitlines() if line.startswith("| Sc.1 | DWA |"))
+    assert f"{100 * dwa[0]['full_success']:.1f}%" in row.split("|")[6]
+    assert "| Sc.1 | RL | 0.0% (88.0%)" in text  # 10 steps: no episode finishes
