@@ -17,6 +17,9 @@ crashes ("crash") or neither within ``--max-steps`` ("other"): the skill that
 
 With ``--from-pose`` (repeatable) it skips the whole runs and starts the episodes for ``--subgoal``
 from the given poses instead (e.g. the lift's turn point at the start and in the middle of the turn).
+``--scripted`` drives the episodes from poses with the privileged path follower (ground-truth pose,
+``wcrl.policies.PathFollower``) along the reference path from subgoal k-1 on instead of the policy:
+a spot the scripted driver cannot leave either is a hard spot, not an unlearnt skill.
 """
 from __future__ import annotations
 
@@ -26,6 +29,7 @@ import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from wcrl.evaluate import eval_task_overrides, load_checkpoint, load_policy, policy_config, run_episodes, run_segment
+from wcrl.policies.path_follower import PathFollower
 from wcrl.sim.world import load_world
 
 
@@ -52,15 +56,39 @@ def whole_runs(checkpoint: str, scenario: str, episodes: int, seed: int) -> tupl
     return out, rows[0]["n_goals"]
 
 
+class _Scripted:
+    """The privileged scripted driver (``wcrl.policies.PathFollower``, ground-truth pose) as a policy for
+    ``run_segment``: from the episode's start pose along the reference path from subgoal k-1 on."""
+
+    def __init__(self, path: list[tuple]):
+        self.path, self.follower = path, None
+
+    def __call__(self, td):
+        pose = td["true_pose"].numpy()
+        if self.follower is None:
+            self.follower = PathFollower([(float(pose[0]), float(pose[1]))] + self.path)
+        td["action"] = torch.as_tensor(self.follower.act(pose), dtype=torch.float32)
+        return td
+
+
+def _path_from(scenario, k: int) -> list[tuple]:
+    """The reference path's vertices from subgoal k-1's (the nearest vertex) on."""
+    path = [tuple(map(float, p)) for p in scenario.path]
+    prev = scenario.subgoals[k - 1]
+    i = min(range(len(path)), key=lambda j: (path[j][0] - prev[0]) ** 2 + (path[j][1] - prev[1]) ** 2)
+    return path[i:]
+
+
 def from_handover(checkpoint: str, scenario: str, n_goals: int, k: int, poses: list[tuple], episodes: int,
-                  max_steps: int, seed: int) -> dict:
+                  max_steps: int, seed: int, scripted: bool = False) -> dict:
     """Deterministic episodes for subgoal k of ``n_goals`` started (at rest) from the given hand-over poses in
-    turn: rates of reached / crash / other."""
+    turn: rates of reached / crash / other. ``scripted``: driven by the privileged path follower instead of
+    the checkpoint's policy (same env, same starts), which tells a hard spot from an unlearnt one."""
     weights = [0.0] * n_goals
     weights[k] = 1.0
     env, policy, _ = load_policy(checkpoint, task_overrides={
         "reset_mode": "train", "train_scenario_weights": {scenario: 1.0}, "train_subgoal_weights": {scenario: weights},
-        "train_scenario_start_p": 0.0, "handover_start_p": 1.0})
+        "train_scenario_start_p": 0.0, "handover_start_p": 1.0, "max_steps": max_steps})
     try:
         env.set_seed(seed)
         task = env.base_env.tasks[0]
@@ -70,7 +98,8 @@ def from_handover(checkpoint: str, scenario: str, n_goals: int, k: int, poses: l
                 pool = task.handover_pool(scenario, k)  # this episode's pose only
                 pool.clear()
                 pool.append(poses[ep % len(poses)])
-                out, _ = run_segment(env, policy, k, max_steps)
+                driver = _Scripted(_path_from(env.base_env.world.scenario(scenario), k)) if scripted else policy
+                out, _ = run_segment(env, driver, k, max_steps)
                 counts[out] += 1
         return {n_: c / episodes for n_, c in counts.items()} | {"episodes": episodes, "from_pool": task.handover_starts}
     finally:
@@ -91,8 +120,10 @@ def from_poses(ap: argparse.ArgumentParser, args) -> dict:
         ap.error(f"--from-pose needs --subgoal K with 0 < K < {n_goals} ({args.scenario}'s subgoals)")
     poses = [(x, y, float(np.radians(yaw))) for x, y, yaw in poses]
     m = args.from_handover or 6
-    row = from_handover(args.checkpoint, args.scenario, n_goals, args.subgoal, poses, m, args.max_steps, args.seed)
-    print(f"{args.checkpoint}: {args.scenario} subgoal {args.subgoal} from {len(poses)} pose(s), {m} deterministic "
+    row = from_handover(args.checkpoint, args.scenario, n_goals, args.subgoal, poses, m, args.max_steps, args.seed,
+                        args.scripted)
+    who = "scripted path follower" if args.scripted else "policy"
+    print(f"{args.checkpoint}: {args.scenario} subgoal {args.subgoal} from {len(poses)} pose(s), {who}, {m} deterministic "
           f"episodes: reached {row['reached']:.0%}, crash {row['crash']:.0%}, other {row['other']:.0%}")
     return {"from_pose": row}
 
@@ -110,6 +141,8 @@ def main(argv=None) -> dict:
                     help="(repeatable) skip the whole runs: --from-handover M (default 6) episodes for --subgoal "
                          "from these poses in turn, e.g. the lift's turn point 14.88,2.74,-10")
     ap.add_argument("--subgoal", type=int, default=None, metavar="K", help="with --from-pose: the subgoal to reach")
+    ap.add_argument("--scripted", action="store_true",
+                    help="episodes from poses driven by the privileged scripted path follower instead of the policy")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
     if args.from_pose:
@@ -140,7 +173,8 @@ def main(argv=None) -> dict:
             if k == 0:
                 continue
             poses = [tuple(h[2:5]) for h in by_k[k]]
-            row = from_handover(args.checkpoint, args.scenario, n_goals, k, poses, args.from_handover, args.max_steps, args.seed)
+            row = from_handover(args.checkpoint, args.scenario, n_goals, k, poses, args.from_handover, args.max_steps, args.seed,
+                                args.scripted)
             result["from_handover"][k] = row
             print(f"| {k} | {row['reached']:.0%} | {row['crash']:.0%} | {row['other']:.0%} |")
     return result

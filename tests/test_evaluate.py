@@ -138,7 +138,7 @@ def test_segment_success_script(tiny_checkpoint, tmp_path):
 def test_handover_states_script(tiny_checkpoint, capsys):
     """scripts/handover_states.py: whole-scenario runs list one hand-over per subgoal reached (none after the
     last), and episodes started from given hand-over poses start there: a pose inside subgoal k's circle
-    reaches it at once, from the pool, every time."""
+    reaches it at once, from the pool, every time; the scripted driver from given poses."""
     import importlib.util
     from pathlib import Path
 
@@ -160,6 +160,11 @@ def test_handover_states_script(tiny_checkpoint, capsys):
     out = mod.main([str(tiny_checkpoint), "--from-pose", "10.45,5.8,-90", "--subgoal", "1", "--from-handover", "2",
                     "--max-steps", "5"])
     assert out["from_pose"]["reached"] == 1.0 and out["from_pose"]["episodes"] == 2
+    # --scripted: the privileged path follower leaves the lift from its turn point, not from where the
+    # policies hand over to subgoal 11 (on the door's axis, 0.44 m short of it: no turn fits there)
+    out = mod.main([str(tiny_checkpoint), "--from-pose", "14.88,2.74,-10", "--from-pose", "14.44,2.97,5", "--subgoal", "4",
+                    "--from-handover", "2", "--max-steps", "400", "--scripted"])
+    assert out["from_pose"]["reached"] == 0.5 and out["from_pose"]["crash"] == 0.5
     for bad, why in ((["--from-pose", "10.45,5.8", "--subgoal", "1"], "takes X,Y,YAW_DEG"),
                      (["--from-pose", "10.45,5.8,0", "--subgoal", "5"], "needs --subgoal K with 0 < K < 5")):
         with pytest.raises(SystemExit):
