@@ -229,3 +229,21 @@ def test_every_wall_and_box_is_solid_in_the_simulator(name, worlds):
         assert sum(ok is True for _, ok in results) >= 0.9 * len(solid)
     finally:
         sim.close()
+
+
+@pytest.mark.parametrize("side,offset,centre", [("-x", -0.2, (-1.05, -0.2)), ("+x", 0.3, (1.05, 0.3)),
+                                                 ("-y", 0.4, (0.4, -0.8)), ("+y", -0.1, (-0.1, 0.8)), ("-x", 0.0, (-1.05, 0.0))])
+def test_lift_door_offset_moves_the_door_along_its_wall(side, offset, centre):
+    """lifts[].door_offset: the door's centre moves along its wall in the lift's frame (y for the +-x
+    sides, x for the +-y sides), still 0.9 m clear; a door that no longer fits in the wall is refused."""
+    from wcrl.sim.world import WorldFileError, parse_world
+
+    lift = {"center": [0.0, 0.0], "size": [2.0, 1.5], "door_side": side, "door_width": 0.9, "door_offset": offset}
+    world = parse_world({"name": "lift", "bounds": [-3, -3, 3, 3], "lifts": [lift],
+                         "scenarios": [{"name": "s", "start": {"x": -2.5, "y": 0.0, "yaw_deg": 0}, "subgoals": [[0.0, 0.0]]}]})
+    jambs = [b for b in world.boxes if b.kind == "jamb"]
+    assert math.dist(tuple(np.mean([j.center for j in jambs], axis=0)), centre) < 1e-9  # walls 0.1 m: hx 1.05, hy 0.8
+    assert abs(_door_gaps(world)[0] - 0.9) < 1e-3
+    with pytest.raises(WorldFileError, match="does not fit"):
+        parse_world({"name": "lift", "bounds": [-3, -3, 3, 3], "lifts": [lift | {"door_offset": 0.8}],
+                     "scenarios": [{"name": "s", "start": {"x": -2.5, "y": 0.0, "yaw_deg": 0}, "subgoals": [[0.0, 0.0]]}]})

@@ -223,7 +223,9 @@ def _door_walls(ctx: _Ctx, d: dict, where: str, thickness: float, height: float)
 def _lift(ctx: _Ctx, d: dict, where: str, thickness: float, height: float) -> tuple[list[Wall], list[Box]]:
     """A lift car (Table 3.2 task 10, Fig. 4.11): a closed room of ``size`` with one 90 cm door.
 
-    ``door_side`` is one of -x, +x, -y, +y in the lift's own frame (before ``yaw_deg``).
+    ``door_side`` is one of -x, +x, -y, +y in the lift's own frame (before ``yaw_deg``);
+    ``door_offset`` (m, default 0: centred) moves the door's centre along that wall, in the lift's
+    frame: along y for the +-x sides, along x for the +-y sides.
     """
     c = ctx.point(d["center"], where + ".center")
     size = ctx.point(d["size"], where + ".size")
@@ -245,7 +247,9 @@ def _lift(ctx: _Ctx, d: dict, where: str, thickness: float, height: float) -> tu
     for s, (p0, p1) in corners.items():
         seg = [world(p0), world(p1)]
         if s == side:
-            door = {"from": list(seg[0]), "to": list(seg[1]), "width": d.get("door_width", 0.9)}
+            off = ctx.number(d.get("door_offset", 0.0), where + ".door_offset")
+            at = {"-x": hy - off, "+x": hy + off, "-y": hx + off, "+y": hx - off}[s]
+            door = {"from": list(seg[0]), "to": list(seg[1]), "width": d.get("door_width", 0.9), "at": at}
             w, j = _door_walls(ctx, door, where + ".door", thickness, height)
             walls += w
             jambs += j
@@ -328,7 +332,7 @@ def parse_world(data: Any, source: str = "<memory>") -> World:
         boxes += j
     for i, d in enumerate(_list(ctx, data, "lifts")):
         where = f"lifts[{i}]"
-        ctx.mapping(d, where, {"center", "size"}, {"yaw_deg", "door_side", "door_width"})
+        ctx.mapping(d, where, {"center", "size"}, {"yaw_deg", "door_side", "door_width", "door_offset"})
         w, j = _lift(ctx, d, where, thick, height)
         walls += w
         boxes += j
