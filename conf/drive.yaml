@@ -9,6 +9,7 @@ drive:
   policy: scripted         # scripted (path follower) | random
   lookahead: 0.6           # m, path-follower lookahead
   cruise: 0.6              # fraction of v_max on straight path
+  turn_done_deg: null      # a turn in place goes on until the heading error is below this (null: until below 50 deg)
   out_dir: .               # relative to the Hydra run directory
 task:
   task:

@@ -102,7 +102,8 @@ def drive(cfg: DictConfig, out_dir: Path) -> list[dict]:
         scenario = world.scenario(name)
         if cfg.drive.policy == "scripted":
             driver = PathFollower(list(scenario.path) if scenario.path and len(scenario.path) > 1 else [(scenario.start.x, scenario.start.y)],
-                                  lookahead=cfg.drive.lookahead, cruise=cfg.drive.cruise)
+                                  lookahead=cfg.drive.lookahead, cruise=cfg.drive.cruise,
+                                  turn_done_deg=cfg.drive.get("turn_done_deg"))
         elif cfg.drive.policy == "random":
             driver = RandomDriver(int(cfg.seed))
         else:

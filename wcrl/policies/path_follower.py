@@ -9,8 +9,9 @@ baselines issue). Rules:
   round trip, are followed in order);
 - the target is the path point ``lookahead`` metres ahead; at a sharp corner (> ``corner_deg``)
   the corner itself is the target until the chair is within ``corner_tolerance`` of it;
-- heading error above ``turn_in_place_deg``: turn in place; otherwise v = cruise * cos(error),
-  w = k_w * error, both slowed when the front sonars read less than ``slow_range``.
+- heading error above ``turn_in_place_deg``: turn in place (with ``turn_done_deg``: until the error
+  is below that); otherwise v = cruise * cos(error), w = k_w * error, both slowed when the front
+  sonars read less than ``slow_range``.
 """
 from __future__ import annotations
 
@@ -32,6 +33,10 @@ class PathFollower:
     corner_deg: float = 100.0
     corner_tolerance: float = 0.15
     slow_range: float = 0.35
+    # once turning in place, keep turning until the heading error is below this (hysteresis: a 180-degree
+    # turn in a tight room ends facing the way out instead of arcing off as soon as the error is below
+    # turn_in_place_deg); None: stop turning in place at turn_in_place_deg (the default, as before)
+    turn_done_deg: float | None = None
 
     def __post_init__(self):
         self.path = [tuple(map(float, p)) for p in self.path]
@@ -39,6 +44,7 @@ class PathFollower:
 
     def reset(self) -> None:
         self._seg = 0  # index of the current segment's start vertex
+        self._turning = False  # turning in place (turn_done_deg hysteresis)
 
     def _is_corner(self, i: int) -> bool:
         if i <= 0 or i >= len(self.path) - 1:
@@ -96,7 +102,11 @@ class PathFollower:
         self._advance(x, y)
         tx, ty = self._target(x, y)
         err = wrap_angle(math.atan2(ty - y, tx - x) - yaw)
-        if abs(err) > math.radians(self.turn_in_place_deg):
+        limit = self.turn_in_place_deg
+        if self.turn_done_deg is not None and self._turning:
+            limit = self.turn_done_deg
+        self._turning = abs(err) > math.radians(limit)
+        if self._turning:
             return np.array([0.0, math.copysign(0.8, err)])
         v = self.cruise * max(0.0, math.cos(err))
         if front_ranges is not None and len(front_ranges) and min(front_ranges) < self.slow_range:

@@ -1,0 +1,102 @@
+# WST training track, lift on its door's axis: wst_train (see that file) with one change, the lift's
+# 90 cm door moved 0.2 m south (door_offset -0.2, centre (13.8, 2.75)). In wst_train the 180-degree
+# turn in place fits only in a 0.30 x 0.16 m box 0.12 m off the door's axis (scripts/turn_window.py:
+# x 14.62-14.92, y 2.67-2.83), so a chair that enters straight must shift sideways before it can
+# turn; here the door's axis (y 2.75) runs through that box (x 14.54-14.92), so the lift is entered
+# straight, turned in and left straight, as Table 3.2 task 10 describes it. Everything else is
+# wst_train's. The reference paths enter on y 2.75 from (12.5, 2.75), turn at (14.8, 2.75) (subgoal 10
+# there; the short leg to (14.78, 2.83) sets the direction) and leave through (13.8, 2.75).
+# The scripted follower drives it with drive.turn_done_deg=20 (its turn in place ends facing the way out).
+# WST training track (Fig. 3.8a, Table 3.2), rebuilt from the thesis's description: the Gazebo map
+# itself is not published, so the layout is ours; the widths and inclines are the stated ones.
+# Walls are 0.1 m thick and drawn on their centre lines, 0.05 m outside the clear widths.
+#   Sc.1 (green): 90-degree turn in a 1.5 m corridor, ramp approach (1.4 m), up 5 %, down 10 %,
+#                 turn in place in the bay at the bottom, up 10 %, down 5 %.
+#   Sc.2 (red):   90 cm door in corridor B's east wall, 90-degree turn in place in the vestibule behind it
+#                 (2.25 x 1.4 m, room for the 0.86 m sweep of the front corners) into a 1 m corridor;
+#                 U-turn round the end of a 0.5 m wall block (turning area 2.8 x 1.8 m beyond it) into
+#                 a second 1 m corridor, which runs down the vestibule's east wall; wide turn out of it
+#                 into the open area; 2 x 1.5 m lift through a 90 cm door (turn in place to exit: the
+#                 turn point lies 0.21 m off the lift's axis, the only place a 180-degree turn fits);
+#                 position under a desk.
+#   combined:     all 11 subgoals in one run (the Ch. 4 evaluation scenario); from subgoal 6 at the
+#                 ramp foot it goes down corridor B and turns in place 1 m before the task 7 door.
+# Reference paths are drivable by the scripted follower (wcrl.policies.PathFollower): a vertex where
+# the path turns by more than 100 degrees is where the chair stops and turns in place; doors are
+# crossed on straight, centred segments starting at least 1 m before them.
+name: wst_train_lift_axis
+description: WST training track (Fig. 3.8a) with the lift's door on the axis of its turn spot; two scenarios covering the 11 tasks of Table 3.2
+bounds: [-0.5, -0.5, 16.5, 19.5]
+wall_height: 1.0
+wall_thickness: 0.1
+goal_radius: 0.5
+max_steps: 4000
+walls:
+  - [[-0.05, 1.55], [-0.05, -0.05], [7.55, -0.05], [7.55, 3.3]]         # start wall, corridor A south, corridor B east
+  - [[-0.05, 1.55], [5.95, 1.55], [5.95, 6.0], [6.0, 6.0], [6.0, 16.5],  # corridor A north, B west, ramp west
+     [5.7, 16.5], [5.7, 19.05], [7.8, 19.05], [7.8, 16.5], [7.5, 16.5], # turning bay
+     [7.5, 6.1], [7.55, 6.1]]                                            # ramp east
+  - [[7.55, 3.6], [9.9, 3.6], [9.9, 0.25], [16.05, 0.25], [16.05, 5.0],  # vestibule south, open area
+     [11.0, 5.0], [11.0, 6.1], [11.2, 6.1], [11.2, 8.3], [8.3, 8.3],     # corridor 2 east, turning area
+     [8.3, 5.0], [7.55, 5.0]]                                            # corridor 1 west, vestibule north
+  - [[9.9, 3.6], [9.9, 6.4], [9.4, 6.4], [9.4, 5.25], [9.9, 5.25]]       # vestibule east / corridor 2 west, block between the corridors
+doors:
+  - {from: [7.55, 3.3], to: [7.55, 6.1], width: 0.9, at: 1.0}            # task 7 door (corridor B -> vestibule), centre (7.55, 4.3)
+ramps:
+  - {from: [6.75, 6.0], to: [6.75, 12.0], width: 1.4, z_from: 0.0, z_to: 0.3, incline: 0.05}
+  - {from: [6.75, 13.5], to: [6.75, 16.5], width: 1.4, z_from: 0.3, z_to: 0.0, incline: -0.1}
+platforms:
+  - {center: [6.75, 12.75], size: [1.4, 1.5], height: 0.3}
+lifts:
+  - {center: [14.8, 2.95], size: [2.0, 1.5], door_side: "-x", door_width: 0.9, door_offset: -0.2}   # door centre (13.8, 2.75)
+desks:
+  - {center: [11.6, 0.75], size: [1.2, 0.7], height: 0.75}
+labels:
+  - {at: [2.5, 0.75], text: "1.5 m"}
+  - {at: [6.75, 9.0], text: "5 %"}
+  - {at: [6.75, 15.0], text: "10 %"}
+  - {at: [8.85, 6.0], text: "1 m"}
+  - {at: [14.8, 3.35], text: "lift"}
+  - {at: [11.6, 0.75], text: "desk"}
+scenarios:
+  - name: sc1
+    tasks: [1, 2, 3, 4, 5, 6]
+    start: {x: 1.0, y: 0.75, yaw_deg: 0}
+    subgoals: [[6.75, 3.0], [6.75, 5.4], [6.75, 12.6], [6.75, 17.9], [6.75, 12.9], [6.75, 5.7]]
+    path: [[1.0, 0.75], [5.5, 0.75], [6.4, 1.0], [6.75, 1.7], [6.75, 3.0], [6.75, 5.4], [6.75, 12.6],
+           [6.75, 17.9], [6.75, 12.9], [6.75, 5.7]]
+  # (this file: from subgoal 9 the path bends onto y 2.75 at (12.5, 2.75), enters the lift straight, turns
+  # in place at (14.8, 2.75), leaves straight on y 2.75 to (12.8, 2.75) and turns at (11.6, 3.46); the
+  # wst_train description below holds up to subgoal 9 and from (11.6, 3.46) on)
+  # Sc.2 path: straight east through the door (7.55, 4.3) to the turn in place at (8.85, 4.24);
+  # north up corridor 1 (x 8.85); U-turn on a 0.8 m arc round the block end; south down corridor 2
+  # (x 10.45) to 0.6 m past its east wall's end, then a 1 m radius turn east; straight into the lift
+  # through its door centre (13.8, 2.95) to the turn point (14.88, 2.74), 180-degree turn in place
+  # (counter-clockwise: the short leg to (14.88, 2.82) sets the direction), out through the door
+  # centre, turn in place at (11.6, 3.46) and straight south under the desk.
+  - name: sc2
+    tasks: [7, 8, 9, 10, 11]
+    start: {x: 6.55, y: 4.3, yaw_deg: 0}
+    subgoals: [[8.85, 5.2], [10.45, 5.8], [11.45, 3.4], [14.8, 2.75], [11.6, 1.2]]
+    path: [[6.55, 4.3], [7.55, 4.3], [8.55, 4.3], [8.85, 4.24], [8.85, 5.2], [8.85, 6.7],
+           [8.88, 6.91], [8.96, 7.1], [9.08, 7.27], [9.25, 7.39], [9.44, 7.47], [9.65, 7.5], [9.86, 7.47],
+           [10.05, 7.39], [10.22, 7.27], [10.34, 7.1], [10.42, 6.91], [10.45, 6.7], [10.45, 5.8],
+           [10.45, 4.4], [10.48, 4.14], [10.58, 3.9], [10.74, 3.69], [10.95, 3.53], [11.19, 3.43],
+           [11.45, 3.4], [12.0, 2.95], [12.5, 2.75], [13.8, 2.75], [14.8, 2.75], [14.78, 2.83], [13.8, 2.75],
+           [12.8, 2.75], [11.6, 3.46], [11.6, 1.2]]
+  # combined: sc1's path, then down corridor B to the turn in place at (6.5, 4.19) (the chair stops
+  # on the door's centre line, 1 m before the door), then sc2's path from the door on.
+  - name: combined
+    train: false
+    tasks: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11]
+    start: {x: 1.0, y: 0.75, yaw_deg: 0}
+    subgoals: [[6.75, 3.0], [6.75, 5.4], [6.75, 12.6], [6.75, 17.9], [6.75, 12.9], [6.75, 5.7],
+               [8.85, 5.2], [10.45, 5.8], [11.45, 3.4], [14.8, 2.75], [11.6, 1.2]]
+    path: [[1.0, 0.75], [5.5, 0.75], [6.4, 1.0], [6.75, 1.7], [6.75, 3.0], [6.75, 5.4], [6.75, 12.6],
+           [6.75, 17.9], [6.75, 12.9], [6.75, 5.7], [6.7, 5.35], [6.58, 4.85], [6.5, 4.19], [6.7, 4.3],
+           [7.55, 4.3], [8.55, 4.3], [8.85, 4.24], [8.85, 5.2], [8.85, 6.7],
+           [8.88, 6.91], [8.96, 7.1], [9.08, 7.27], [9.25, 7.39], [9.44, 7.47], [9.65, 7.5], [9.86, 7.47],
+           [10.05, 7.39], [10.22, 7.27], [10.34, 7.1], [10.42, 6.91], [10.45, 6.7], [10.45, 5.8],
+           [10.45, 4.4], [10.48, 4.14], [10.58, 3.9], [10.74, 3.69], [10.95, 3.53], [11.19, 3.43],
+           [11.45, 3.4], [12.0, 2.95], [12.5, 2.75], [13.8, 2.75], [14.8, 2.75], [14.78, 2.83], [13.8, 2.75],
+           [12.8, 2.75], [11.6, 3.46], [11.6, 1.2]]
