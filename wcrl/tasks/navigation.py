@@ -55,8 +55,9 @@ class TaskConfig:
     handover_start_p: float = 0.0
     handover_pool_size: int = 256
     # probability that a training start for subgoal k is placed at a *turn in place* of the reference
-    # path (a vertex where the path turns by at least ``turn_start_min_deg`` within 0.25 m: the
-    # vestibule, the lift, the bay) with its heading drawn uniformly along that turn, i.e. mid-turn:
+    # path (a vertex where the path turns by at least ``turn_start_min_deg`` within 0.25 m: on the WST
+    # track Sc.1's bay, Sc.2's lift and the turn before the desk) with its heading drawn uniformly
+    # along that turn, i.e. mid-turn:
     # the path starts place the chair on the path's straight stretches with their tangent, so a
     # 180-degree turn in the lift is never started part-done (a reverse curriculum over the turn).
     # Position moved by up to ``turn_start_jitter`` (x and y). Only subgoals whose start range holds
