@@ -30,7 +30,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from wcrl.evaluate import eval_task_overrides, load_checkpoint, load_policy, policy_config, run_episodes, run_segment
 from wcrl.policies.path_follower import PathFollower
-from wcrl.sim.world import load_world
+from wcrl.sim.world import load_world_config
 
 
 def whole_runs(checkpoint: str, scenario: str, episodes: int, seed: int) -> tuple[list[dict], int]:
@@ -114,8 +114,8 @@ def from_poses(ap: argparse.ArgumentParser, args) -> dict:
         ap.error(f"--from-pose takes X,Y,YAW_DEG, got {args.from_pose}")
     if any(len(p) != 3 for p in poses):
         ap.error(f"--from-pose takes X,Y,YAW_DEG, got {args.from_pose}")
-    wcfg = policy_config(load_checkpoint(args.checkpoint)).world
-    n_goals = len(load_world(wcfg.get("file") or wcfg.name).scenario(args.scenario).subgoals)
+    world = load_world_config(policy_config(load_checkpoint(args.checkpoint)).world)
+    n_goals = len(world.scenario(args.scenario).subgoals)
     if args.subgoal is None or not 0 < args.subgoal < n_goals:
         ap.error(f"--from-pose needs --subgoal K with 0 < K < {n_goals} ({args.scenario}'s subgoals)")
     poses = [(x, y, float(np.radians(yaw))) for x, y, yaw in poses]

@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 from pathlib import Path
 from typing import Iterable
 
@@ -272,9 +271,9 @@ def evaluate(cfg: DictConfig, out_dir: Path) -> list[dict]:
 
 def draw_trajectories(cfg: DictConfig, rows: list[dict], path: Path, title: str) -> None:
     from .render import save_world_png
-    from .sim.world import load_world
+    from .sim.world import load_world_config
 
-    world = load_world(cfg.world.get("file") or cfg.world.name)
+    world = load_world_config(cfg.world)
     trajs = [{"xy": r["xy"], "label": f"{r['assist']} / {r['user']} ({r['goals_reached']}/{r['n_goals']})",
               "crashes": r["crash_xy"]} for r in rows]
     save_world_png(world, path, trajectories=trajs, title=title)

@@ -102,9 +102,7 @@ class PathFollower:
         self._advance(x, y)
         tx, ty = self._target(x, y)
         err = wrap_angle(math.atan2(ty - y, tx - x) - yaw)
-        limit = self.turn_in_place_deg
-        if self.turn_done_deg is not None and self._turning:
-            limit = self.turn_done_deg
+        limit = self.turn_done_deg if self._turning and self.turn_done_deg is not None else self.turn_in_place_deg
         self._turning = abs(err) > math.radians(limit)
         if self._turning:
             return np.array([0.0, math.copysign(0.8, err)])

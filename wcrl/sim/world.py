@@ -463,3 +463,8 @@ def load_world(name_or_path: str | Path) -> World:
     except yaml.YAMLError as exc:
         raise WorldFileError(f"{source}: not valid YAML: {exc}") from exc
     return parse_world(data, source)
+
+
+def load_world_config(world_cfg) -> World:
+    """The world a ``world`` config group names: its ``file`` when set, else the shipped world ``name``."""
+    return load_world(world_cfg.get("file") or world_cfg.name)
