@@ -44,6 +44,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--from", dest="h0", type=float, required=True, help="first heading of the turn (deg)")
     ap.add_argument("--to", dest="h1", type=float, required=True, help="last heading of the turn (deg)")
     ap.add_argument("--step", type=float, default=4.0, help="heading step (deg)")
+    ap.add_argument("--crash-range", type=float, default=None,
+                    help="range-reading crash threshold (m); default: the task config's crash_range")
     args = ap.parse_args(argv)
     try:
         cx, cy = (float(v) for v in args.at.split(","))
@@ -51,7 +53,10 @@ def main(argv=None) -> dict:
         ap.error(f"--at takes X,Y, got {args.at!r}")
     if args.res <= 0 or args.half <= 0 or args.step <= 0:
         ap.error("--half, --res and --step must be > 0")
-    crash_range = float(compose("train").task.task.crash_range)
+    crash_range = (float(compose("train").task.task.crash_range) if args.crash_range is None
+                   else float(args.crash_range))
+    if crash_range < 0:
+        ap.error("--crash-range must be >= 0")
     n = int(round(args.half / args.res))
     xs = cx + args.res * np.arange(-n, n + 1)
     ys = cy + args.res * np.arange(-n, n + 1)

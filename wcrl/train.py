@@ -202,7 +202,9 @@ class Trainer:
             name: torch.optim.Adam(params, lr=float(lr[name] if isinstance(lr, DictConfig) else lr), fused=bool(t.get("fused_optimizer", False)))
             for name, params in param_groups(self.loss).items()
         }
-        self.buffer = ReplayBuffer(storage=LazyTensorStorage(int(t.buffer_size)), batch_size=int(t.batch_size))
+        self.demo_buffer, self.demo_stats = self._make_demo_buffer(seed)
+        n_demo = self.demo_buffer.batch_size if self.demo_buffer is not None else 0
+        self.buffer = ReplayBuffer(storage=LazyTensorStorage(int(t.buffer_size)), batch_size=int(t.batch_size) - n_demo)
         self.step = 0
         self.updates = 0
         self.best = -math.inf  # the eval return of best.pt
@@ -211,6 +213,30 @@ class Trainer:
         self.ckpt_dir = self.run_dir / "checkpoints"
         self._maybe_resume()
         self.logger = make_logger(cfg, self.run_dir / "logs")
+
+    def _make_demo_buffer(self, seed: int):
+        """``train.demos`` (wcrl.demos): the follower's transitions in a buffer of their own, of which every
+        update draws ``round(batch_fraction * batch_size)``; (None, None) when off."""
+        d = OmegaConf.select(self.cfg, "train.demos", default=None)
+        if d is None or not int(d.get("episodes") or 0):
+            return None, None
+        frac = float(d.batch_fraction)
+        n_demo = int(round(frac * int(self.cfg.train.batch_size)))
+        if not 0 < n_demo < int(self.cfg.train.batch_size):
+            raise ValueError(f"train.demos.batch_fraction={frac} leaves no room for demonstrations or for the run's own "
+                             f"transitions in a batch of {self.cfg.train.batch_size}")
+        from .demos import DEMO_SEED_OFFSET, collect_demos
+
+        try:
+            data, stats = collect_demos(self.cfg, self.loss.in_keys, seed + DEMO_SEED_OFFSET)
+        except Exception:
+            self.close()
+            raise
+        buf = ReplayBuffer(storage=LazyTensorStorage(data.numel()), batch_size=n_demo)
+        buf.extend(data)
+        print(f"train.demos: {stats['kept']} of {stats['episodes']} follower episodes kept, "
+              f"{stats['transitions']} transitions, {n_demo} of every {self.cfg.train.batch_size} sampled")
+        return buf, stats
 
     # ------------------------------------------------------------------ checkpoints
     def state(self) -> dict:
@@ -289,6 +315,8 @@ class Trainer:
     # ------------------------------------------------------------------ training
     def _update(self) -> dict[str, float]:
         batch = self.buffer.sample()
+        if self.demo_buffer is not None:
+            batch = torch.cat([batch, self.demo_buffer.sample()])
         losses = self.loss(batch)
         total = sum(v for k, v in losses.items() if _is_loss(k))
         for o in self.optimizers.values():
