@@ -91,3 +91,37 @@ def test_demos_refuse_the_procedural_arena():
     cfg = compose("train", ["world=arena", "train.demos.episodes=1", "world.max_steps=20"])
     with pytest.raises(ValueError, match=r"procedural arena without reference paths"):
         collect_demos(cfg, KEYS, 0)
+
+
+def test_bc_term_trains_the_actor_toward_the_demonstrated_actions(tmp_path):
+    """train.demos.bc_weight: || mu(s) - a_demo ||^2 on the demo samples, through the actor's parameters
+    only; a few updates on it alone bring the deterministic actions toward the follower's."""
+    from wcrl.algos import param_groups
+    from wcrl.train import demo_bc_loss
+
+    tr = Trainer(tiny_cfg("train.resume=null", "train.demos.episodes=2", "train.demos.bc_weight=1.0"), tmp_path / "bc")
+    try:
+        demo = tr.demo_buffer.storage.get(slice(0, len(tr.demo_buffer)))
+        with torch.no_grad():
+            before = float(demo_bc_loss(tr.loss, demo))
+        for o in tr.optimizers.values():
+            o.zero_grad(set_to_none=True)
+        demo_bc_loss(tr.loss, demo).backward()
+        grads = {k: any(p.grad is not None and bool(p.grad.abs().sum() > 0) for p in ps)
+                 for k, ps in param_groups(tr.loss).items()}
+        assert grads["actor_network_params"] and not grads["qvalue_network_params"] and not grads["log_alpha"]
+        opt = torch.optim.Adam(tr.optimizers["actor_network_params"].param_groups[0]["params"], lr=3e-3)
+        for _ in range(30):
+            opt.zero_grad(set_to_none=True)
+            demo_bc_loss(tr.loss, demo).backward()
+            opt.step()
+        with torch.no_grad():
+            assert float(demo_bc_loss(tr.loss, demo)) < 0.5 * before
+        # in the training step the term is logged and added
+        tr.buffer.extend(demo[:64])
+        stats = tr._update()
+        assert "loss_bc" in stats and stats["loss_bc"] >= 0.0
+    finally:
+        tr.close()
+    with pytest.raises(ValueError, match=r"train.demos.bc_weight needs train.demos.episodes > 0"):
+        Trainer(tiny_cfg("train.resume=null", "train.demos.bc_weight=1.0"), tmp_path / "x")

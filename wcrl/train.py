@@ -155,6 +155,18 @@ def make_logger(cfg: DictConfig, log_dir: Path):
 MATMUL_PRECISIONS = ("highest", "high", "medium")
 
 
+def demo_bc_loss(loss, demo) -> torch.Tensor:
+    """Behaviour cloning on demonstration samples (``train.demos.bc_weight``; as DDPGfD / TD3+BC add to the
+    actor loss): mean over the samples of || mu(s) - a_demo ||^2, with mu the actor's deterministic action
+    (TanhNormal: tanh of the location), through the loss's own actor parameters (the gradient reaches the
+    ``actor_network_params`` group only)."""
+    actor = loss.actor_network
+    obs = demo.select(*actor.in_keys).clone(False)
+    with loss.actor_network_params.to_module(actor), set_exploration_type(ExplorationType.DETERMINISTIC):
+        out = actor(obs)
+    return ((out["action"] - demo["action"]) ** 2).sum(-1).mean()
+
+
 def _is_loss(key: str) -> bool:
     """Loss entries to add up: TorchRL names them ``loss_*`` (SAC) or ``loss`` (DQN)."""
     return key == "loss" or key.startswith("loss_")
@@ -203,6 +215,11 @@ class Trainer:
             for name, params in param_groups(self.loss).items()
         }
         self.demo_buffer, self.demo_stats = self._make_demo_buffer(seed)
+        self.demo_bc_weight = float(OmegaConf.select(cfg, "train.demos.bc_weight", default=0.0) or 0.0)
+        if self.demo_bc_weight and (self.demo_buffer is None or not hasattr(self.loss, "actor_network_params")):
+            self.close()
+            raise ValueError("train.demos.bc_weight needs train.demos.episodes > 0 and a loss with an actor "
+                             f"(actor_network_params), got algo={cfg.algo.name} with {int(t.demos.episodes)} episodes")
         n_demo = self.demo_buffer.batch_size if self.demo_buffer is not None else 0
         self.buffer = ReplayBuffer(storage=LazyTensorStorage(int(t.buffer_size)), batch_size=int(t.batch_size) - n_demo)
         self.step = 0
@@ -316,9 +333,13 @@ class Trainer:
     def _update(self) -> dict[str, float]:
         batch = self.buffer.sample()
         if self.demo_buffer is not None:
-            batch = torch.cat([batch, self.demo_buffer.sample()])
+            demo = self.demo_buffer.sample()
+            batch = torch.cat([batch, demo])
         losses = self.loss(batch)
         total = sum(v for k, v in losses.items() if _is_loss(k))
+        if self.demo_bc_weight:
+            losses["loss_bc"] = bc = self.demo_bc_weight * demo_bc_loss(self.loss, demo)
+            total = total + bc
         for o in self.optimizers.values():
             o.zero_grad(set_to_none=True)
         total.backward()

@@ -25,6 +25,7 @@ save_buffer: false       # also checkpoint the replay buffer (large: ~200 B per 
 demos:                   # scripted demonstrations (wcrl/demos.py; not the thesis's method): off by default
   episodes: 0            # path-follower episodes of the training resets kept in a second buffer (0: off)
   batch_fraction: 0.25   # share of every update's batch drawn from them (RLPD's symmetric sampling: 0.5)
+  bc_weight: 0.0         # > 0: add this times || mu(s) - a_demo ||^2 on those samples to the actor's loss
   task: null             # task overrides for their resets, e.g. {train_scenario_weights: {sc2: 1}}
   follower: null         # wcrl.policies.PathFollower options (lookahead, cruise, turn_done_deg, ...)
 resume: auto             # auto: continue from checkpoints/last.pt of the run dir; or a path; or null
