@@ -14,3 +14,4 @@ uc_sac_laggy_norisk_wst: policies/uc_sac_laggy_norisk_wst/policy.pt
 lidar: policies/sac_lidar_wst/policy.pt
 baseline_reward_budget: policies/sac_wst_rbudget/policy.pt
 baseline_handover: policies/sac_wst_handover/policy.pt
+baseline_demos: policies/sac_wst_demos/policy.pt
