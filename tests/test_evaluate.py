@@ -270,7 +270,8 @@ def test_ship_policy_writes_nothing_until_the_evaluation_succeeds(tiny_checkpoin
 
 def test_turn_window_script():
     """scripts/turn_window.py: the lift's 180-degree turn fits around its turn point and not where the
-    policy hands over to subgoal 11 (0.44 m short of it); bad arguments are refused."""
+    policy hands over to subgoal 11 (0.44 m short of it), the clockwise turn on the mirror spot; bad
+    arguments are refused."""
     import importlib.util
     from pathlib import Path
 
@@ -283,6 +284,14 @@ def test_turn_window_script():
     assert out["feasible"] == 0 and "x" not in out
     with pytest.raises(SystemExit):
         mod.main(["--at", "14.8", "--from", "0", "--to", "90"])
+    # the clockwise turn fits on the mirror spot north of the door's centre line, not on the CCW one;
+    # the spot is bound by contact: contact alone (--crash-range 0) gives the same cells here
+    cw = ["--half", "0.02", "--from", "10", "--to", "-184", "--step", "8"]
+    assert mod.main(["--at", "14.8,3.15"] + cw)["feasible"] == 9
+    assert mod.main(["--at", "14.8,2.75"] + cw)["feasible"] == 0
+    assert mod.main(["--at", "14.8,3.15", "--crash-range", "0"] + cw)["feasible"] == 9
+    with pytest.raises(SystemExit):
+        mod.main(["--at", "14.8,2.75", "--from", "0", "--to", "90", "--crash-range", "-1"])
 
 
 def test_table3_4_script_runs_the_rl_rows_and_reads_the_shipped_dwa_rows(tiny_checkpoint, tmp_path):
