@@ -240,6 +240,7 @@ class Trainer:
         frac = float(d.batch_fraction)
         n_demo = int(round(frac * int(self.cfg.train.batch_size)))
         if not 0 < n_demo < int(self.cfg.train.batch_size):
+            self.close()
             raise ValueError(f"train.demos.batch_fraction={frac} leaves no room for demonstrations or for the run's own "
                              f"transitions in a batch of {self.cfg.train.batch_size}")
         from .demos import DEMO_SEED_OFFSET, collect_demos
