@@ -288,3 +288,21 @@ def test_config_builds_fast_loss():
     loss.make_value_estimator(gamma=cfg.algo.gamma)
     assert float(loss.value_estimator.gamma) == pytest.approx(0.99)
     assert loss.fast_path_reason(make_batch(n=8)) is None
+
+
+def test_bench_script_drives_the_trainers_own_update():
+    """scripts/bench_sac.py times ``wcrl.train.Trainer._update`` on a stand-in trainer: it must carry every
+    attribute the update reads (a new Trainer attribute that the bench lacks fails here, not in a bench run)."""
+    import importlib.util
+    from pathlib import Path
+
+    from wcrl.losses.fast_sac import FastSACLoss
+
+    spec = importlib.util.spec_from_file_location("bench_sac", Path(__file__).resolve().parents[1] / "scripts" / "bench_sac.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    run, loss = mod.make_wcrl(FastSACLoss, 512, 0)
+    before = [p.detach().clone() for p in loss.actor_network_params.values(True, True)]
+    run(2)
+    after = list(loss.actor_network_params.values(True, True))
+    assert any(not torch.equal(a, b) for a, b in zip(after, before))
