@@ -120,7 +120,7 @@ def collect_demos(cfg: DictConfig, keys, seed: int) -> tuple[TensorDict, dict]:
                              f"(algo={cfg.algo.name}: the follower's actions have no discrete counterpart)")
         follower = d.get("follower")
         follower = OmegaConf.to_container(follower, resolve=True) if isinstance(follower, DictConfig) else dict(follower or {})
-        unknown = sorted(set(follower) - set(PathFollower.__dataclass_fields__) - {"path"}) + (["path"] if "path" in follower else [])
+        unknown = sorted(set(follower) - (set(PathFollower.__dataclass_fields__) - {"path"}))  # the path is the demo's
         if unknown:
             raise ValueError(f"train.demos.follower: unknown PathFollower option(s) {unknown}")
         policy = FollowerPolicy(env, **follower)
