@@ -29,7 +29,7 @@ import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from wcrl.evaluate import eval_task_overrides, load_checkpoint, load_policy, policy_config, run_episodes, run_segment
-from wcrl.policies.path_follower import PathFollower
+from wcrl.demos import FollowerPolicy
 from wcrl.sim.world import load_world_config
 
 
@@ -56,27 +56,13 @@ def whole_runs(checkpoint: str, scenario: str, episodes: int, seed: int) -> tupl
     return out, rows[0]["n_goals"]
 
 
-class _Scripted:
-    """The privileged scripted driver (``wcrl.policies.PathFollower``, ground-truth pose) as a policy for
-    ``run_segment``: from the episode's start pose along the reference path from subgoal k-1 on."""
-
-    def __init__(self, path: list[tuple]):
-        self.path, self.follower = path, None
-
-    def __call__(self, td):
-        pose = td["true_pose"].numpy()
-        if self.follower is None:
-            self.follower = PathFollower([(float(pose[0]), float(pose[1]))] + self.path)
-        td["action"] = torch.as_tensor(self.follower.act(pose), dtype=torch.float32)
-        return td
-
-
-def _path_from(scenario, k: int) -> list[tuple]:
-    """The reference path's vertices from subgoal k-1's (the nearest vertex) on."""
+def _start_then_path_from(scenario, k: int, start_xy) -> list[tuple]:
+    """The scripted driver's path (``--scripted``): the start, then the reference path's vertices from
+    subgoal k-1's (the nearest vertex) on."""
     path = [tuple(map(float, p)) for p in scenario.path]
     prev = scenario.subgoals[k - 1]
     i = min(range(len(path)), key=lambda j: (path[j][0] - prev[0]) ** 2 + (path[j][1] - prev[1]) ** 2)
-    return path[i:]
+    return [(float(start_xy[0]), float(start_xy[1]))] + path[i:]
 
 
 def from_handover(checkpoint: str, scenario: str, n_goals: int, k: int, poses: list[tuple], episodes: int,
@@ -98,7 +84,7 @@ def from_handover(checkpoint: str, scenario: str, n_goals: int, k: int, poses: l
                 pool = task.handover_pool(scenario, k)  # this episode's pose only
                 pool.clear()
                 pool.append(poses[ep % len(poses)])
-                driver = _Scripted(_path_from(env.base_env.world.scenario(scenario), k)) if scripted else policy
+                driver = FollowerPolicy(env, path_from=_start_then_path_from, use_ranges=False) if scripted else policy
                 out, _ = run_segment(env, driver, k, max_steps)
                 counts[out] += 1
         return {n_: c / episodes for n_, c in counts.items()} | {"episodes": episodes, "from_pool": task.handover_starts}

@@ -22,7 +22,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf, open_dict
 from tensordict import TensorDict
 
-from .policies import PathFollower
+from .policies import PathFollower, front_slice
 
 DEMO_SEED_OFFSET = 20_000  # the demo env's seed: run seed + this (the eval env uses + 10_000)
 
@@ -57,14 +57,16 @@ def path_ahead(path, subgoals, k: int, start_xy) -> list[tuple[float, float]]:
 
 class FollowerPolicy:
     """The path follower as a rollout policy of a single (unbatched) wheelchair env: at the first step
-    of an episode (after :meth:`reset`) a new follower along :func:`path_ahead` of the task's scenario
-    and current subgoal from the chair's pose."""
+    of an episode (after :meth:`reset`) a new follower along ``path_from(scenario, k, start_xy)`` (default
+    :func:`path_ahead`) for the task's scenario and current subgoal k from the chair's pose. With
+    ``use_ranges`` it slows on the front readings (:func:`~wcrl.policies.front_slice`), as the drive does."""
 
-    def __init__(self, env, **follower_kwargs):
+    def __init__(self, env, path_from=None, use_ranges: bool = True, **follower_kwargs):
         self.base = env.base_env
+        self.path_from = path_from or (lambda sc, k, xy: path_ahead(sc.path, sc.subgoals, k, xy))
         self.kwargs = follower_kwargs
         key = self.base.range_keys[0]
-        self.range_key, self.front = key, slice(0, 5) if key == "sonar" else slice(None)
+        self.range_key, self.front = (key, front_slice(key)) if use_ranges else (None, None)
         self.follower: PathFollower | None = None
 
     def reset(self) -> None:
@@ -74,10 +76,9 @@ class FollowerPolicy:
         pose = td["true_pose"].numpy()
         if self.follower is None:
             task = self.base.task
-            sc = task.scenario
-            self.follower = PathFollower(path_ahead(sc.path, sc.subgoals, task.index, pose[:2]), **self.kwargs)
-        action = self.follower.act(pose, td[self.range_key][self.front].numpy())
-        td.set("action", torch.as_tensor(action, dtype=torch.float32))
+            self.follower = PathFollower(self.path_from(task.scenario, task.index, pose[:2]), **self.kwargs)
+        ranges = td[self.range_key][self.front].numpy() if self.range_key is not None else None
+        td.set("action", torch.as_tensor(self.follower.act(pose, ranges), dtype=torch.float32))
         return td
 
 

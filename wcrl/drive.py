@@ -26,7 +26,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from wcrl.config import CONFIG_PATH, register_resolvers
 from wcrl.envs import make_env
-from wcrl.policies import PathFollower, RandomDriver
+from wcrl.policies import PathFollower, RandomDriver, front_slice
 
 register_resolvers()
 
@@ -44,7 +44,7 @@ def run_episode(env, scenario: str, driver) -> tuple[dict, dict]:
     poses = [td["true_pose"].numpy().copy()]
     crashes, clearances, ret, steps, collisions = [], [], 0.0, 0, 0
     range_key = base.range_keys[0]
-    front = slice(0, 5) if range_key == "sonar" else slice(None)
+    front = front_slice(range_key)
     while True:
         action = driver.act(td["true_pose"].numpy(), td[range_key][front].numpy())
         td.set("action", torch.as_tensor(action, dtype=torch.float32))

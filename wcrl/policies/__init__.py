@@ -1,4 +1,4 @@
 """Non-learned drivers: a scripted path follower and a random policy (demos, tests, baselines)."""
-from .path_follower import PathFollower, RandomDriver
+from .path_follower import PathFollower, RandomDriver, front_slice
 
-__all__ = ["PathFollower", "RandomDriver"]
+__all__ = ["PathFollower", "RandomDriver", "front_slice"]

@@ -114,6 +114,13 @@ class PathFollower:
         return np.array([v, float(np.clip(self.k_w * err, -1.0, 1.0))])
 
 
+def front_slice(range_key: str) -> slice:
+    """The readings the follower slows on (``front_ranges`` of :meth:`PathFollower.act`): the five sonars
+    on the front edge (the first five of ``wcrl.sim.sensors``' default layout), or every beam of the
+    front LiDAR."""
+    return slice(0, 5) if range_key == "sonar" else slice(None)
+
+
 class RandomDriver:
     """Uniform random actions in [-1, 1]^2 from its own generator."""
 
