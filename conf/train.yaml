@@ -11,4 +11,5 @@ hydra:
     dir: outputs/train/${algo.name}/${now:%Y-%m-%d_%H-%M-%S}_seed${seed}
   sweep:
     dir: multirun/train/${algo.name}/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${hydra.job.override_dirname}
+    subdir: ${hydra.job.num}_seed${seed}   # job number + seed: any number of overrides fits a file name; the full
+                                          # override list is in each job's .hydra/overrides.yaml

@@ -57,7 +57,14 @@ def resolve_checkpoint_path(path: str | os.PathLike, what: str = "user-model che
     from wcrl.checkpoint import CheckpointError
 
     p = Path(os.path.expanduser(str(path)))
+    def _dir(c: Path):
+        if c.is_dir():
+            hint = [q.name for q in sorted(c.glob("*.pt"))[:3]]
+            raise CheckpointError(f"{what} {str(c)!r} is a directory, not a checkpoint file"
+                                  + (f" (it holds {hint})" if hint else ""))
+
     if p.is_absolute():
+        _dir(p)
         if not p.is_file():
             raise CheckpointError(f"{what} {str(p)!r} does not exist")
         return p
@@ -75,6 +82,7 @@ def resolve_checkpoint_path(path: str | os.PathLike, what: str = "user-model che
     tried = []
     for b in bases:
         c = (b / p).resolve()
+        _dir(c)
         if c.is_file():
             return c
         if str(c) not in tried:
@@ -103,11 +111,11 @@ class AutonomousUser(_SeededTransform):
         from wcrl.models import sac_actor_critic
 
         path = resolve_checkpoint_path(checkpoint)
-        ckpt = load_checkpoint(path)
-        if "config" not in ckpt or "loss" not in ckpt:
-            raise CheckpointError(f"user-model checkpoint {str(path)!r} has no 'config' / 'loss' entry")
+        from wcrl.safe_config import config_from_text
+
+        ckpt = load_checkpoint(path, ("config", "loss"), what="user-model checkpoint")
         register_resolvers()
-        cfg = OmegaConf.create(ckpt["config"])
+        cfg = config_from_text(ckpt["config"], f"user-model checkpoint {str(path)!r}")  # data, never code
         sensors = OmegaConf.to_container(cfg.sensors, resolve=True) if "sensors" in cfg else {}
         entries = sensors.get("observation")
         if not entries:

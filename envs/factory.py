@@ -33,7 +33,50 @@ def _plain(cfg: Any) -> Any:
     return cfg
 
 
-def make_base_env(cfg: Mapping, seed: int | None = None, num_envs: int | None = None) -> WheelchairEnv:
+def _generator_config(cfg: Mapping):
+    """The procedural generator's settings: ``world.generator`` with ``world=procedural``, else the
+    packaged ``conf/world/procedural.yaml``'s."""
+    from wcrl.sim.generator import GeneratorConfig
+
+    world = cfg.get("world", {}) or {}
+    gen = world.get("generator") if isinstance(world, Mapping) else None
+    if gen is None:
+        from importlib.resources import files
+
+        from omegaconf import OmegaConf
+
+        gen = OmegaConf.to_container(OmegaConf.load(files("wcrl.conf") / "world" / "procedural.yaml"))["generator"]
+    return GeneratorConfig.from_mapping(gen)
+
+
+def world_mix(cfg: Mapping, worlds: Mapping | None = None):
+    """The :class:`~wcrl.tasks.navigation.WorldMix` of ``worlds`` ({name or world file: weight}, e.g.
+    ``train.worlds``), or of ``world=procedural`` alone; None for a single world file."""
+    from wcrl.sim.world import load_world
+    from wcrl.tasks.navigation import WorldMix
+
+    world = cfg.get("world", {}) or {}
+    name = world.get("name") if isinstance(world, Mapping) else world
+    if not worlds:
+        if name != "procedural":
+            return None
+        gen = _generator_config(cfg)
+        return WorldMix([("procedural", 1.0, gen)], gen.regenerate_every)
+    entries, gen = [], None
+    for key, weight in dict(worlds).items():
+        if not isinstance(weight, (int, float)) or isinstance(weight, bool):
+            raise ValueError(f"train.worlds.{key}: the weight must be a number, got {weight!r}")
+        if key == "procedural":
+            gen = _generator_config(cfg)
+            entries.append((key, float(weight), gen))
+        else:
+            entries.append((key, float(weight), load_world(key)))
+    return WorldMix(entries, gen.regenerate_every if gen is not None else 20)
+
+
+def make_base_env(cfg: Mapping, seed: int | None = None, num_envs: int | None = None, worlds: Mapping | None = None) -> WheelchairEnv:
+    """The raw env of ``cfg``; ``worlds`` ({world: weight}, ``train.worlds``): each chair draws its
+    world from that mix (see :func:`world_mix`)."""
     cfg = _plain(cfg)
     world = cfg.get("world", {}) or {}
     name = world.get("name", "wst_train") if isinstance(world, Mapping) else world
@@ -41,20 +84,34 @@ def make_base_env(cfg: Mapping, seed: int | None = None, num_envs: int | None = 
     if isinstance(world, Mapping) and world.get("max_steps") is not None and task.get("max_steps") is None:
         task["max_steps"] = world["max_steps"]  # world=... max_steps=N overrides the world file
     sensors = cfg.get("sensors", {}) or {}
+    seed = cfg.get("seed", 0) if seed is None else seed
+    mix = world_mix(cfg, worlds)
+    if mix is not None:
+        import numpy as np
+
+        first = mix.entries[0][2]
+        if not hasattr(first, "walls"):  # a generator: build the clients around one of its worlds
+            from wcrl.sim.generator import generate_world
+
+            first = generate_world(first, np.random.default_rng(seed)).world
+        base_world = first
+    else:
+        base_world = world.get("file") or name if isinstance(world, Mapping) else name
     return WheelchairEnv(
-        world=world.get("file") or name if isinstance(world, Mapping) else name,
+        world=base_world,
         robot=cfg.get("robot"),
         range_sensors=sensors.get("range_sensors"),
         physics=cfg.get("physics"),
         randomization=cfg.get("randomization"),
         task=task,
         reward=cfg.get("task", {}).get("reward"),
-        seed=cfg.get("seed", 0) if seed is None else seed,
+        seed=seed,
         num_envs=num_envs,
+        worlds=mix,
     )
 
 
-def make_env(cfg: Mapping, seed: int | None = None, num_envs: int | None = None) -> TransformedEnv:
+def make_env(cfg: Mapping, seed: int | None = None, num_envs: int | None = None, worlds: Mapping | None = None) -> TransformedEnv:
     """The env with its observation assembled as configured in ``cfg.sensors``.
 
     ``num_envs`` chairs in one natively batched env (see :class:`WheelchairEnv`), or None.
@@ -63,7 +120,7 @@ def make_env(cfg: Mapping, seed: int | None = None, num_envs: int | None = None)
     cfg = _plain(cfg)
     if is_shared_control(cfg):
         return _make_shared_control(cfg, seed, num_envs)
-    base = make_base_env(cfg, seed, num_envs)
+    base = make_base_env(cfg, seed, num_envs, worlds)
     sensors = cfg.get("sensors", {}) or {}
     entries = sensors.get("observation")
     if not entries:

@@ -128,14 +128,14 @@ def user_config(cfg: Mapping) -> dict | None:
 
 def make_user_noise(user_cfg: Mapping, env_seed: int) -> Transform:
     """The noise model of ``user_cfg`` (metadata keys stripped), seeded from the env seed."""
-    import hydra
-
     u = {k: v for k, v in user_cfg.items() if k not in USER_META_KEYS}
     if "_target_" not in u:
         raise ValueError(f"config user needs a _target_ (e.g. wcrl.envs.users.LaggyUser), got keys {sorted(user_cfg)}")
     cfg_seed = int(u.pop("seed", 0) or 0)
     tag = (NOISE_TAG, cfg_seed)
-    noise = hydra.utils.instantiate(u, seed=derive_seed(env_seed, *tag))
+    from wcrl.safe_config import instantiate
+
+    noise = instantiate(u, where="user", seed=derive_seed(env_seed, *tag))  # allowlisted _target_ only
     if not hasattr(noise, "set_seed"):
         raise TypeError(f"user model {u['_target_']} has no set_seed: it must be a seeded transform")
     noise.seed_tag = tag

@@ -59,6 +59,9 @@ class WheelchairEnv(EnvBase):
             mappings, as in ``conf/``); ``range_sensors`` maps a key name to its sensor config.
         seed: seeds the simulators' generators (resets, noise, randomisation); chair ``i`` of a
             batched env draws from ``SeedSequence(seed).spawn(N)[i]``.
+        worlds: a :class:`~wcrl.tasks.navigation.WorldMix` (``train.worlds``, ``world=procedural``):
+            each chair draws its own world from it every ``regenerate_every`` episodes (``world``
+            is then only the world the clients are first built with).
         num_envs: None for an unbatched env, or the number of chairs of a batched one.
     """
 
@@ -76,6 +79,7 @@ class WheelchairEnv(EnvBase):
         seed: int | None = None,
         num_envs: int | None = None,
         device: str | torch.device = "cpu",
+        worlds=None,
     ):
         if num_envs is not None and num_envs < 1:
             raise ValueError(f"num_envs must be >= 1 or None, got {num_envs}")
@@ -94,7 +98,7 @@ class WheelchairEnv(EnvBase):
         task = task if isinstance(task, TaskConfig) else TaskConfig.from_mapping(task)
         reward = reward if isinstance(reward, RewardConfig) else RewardConfig.from_mapping(reward)
         self.sims = [WheelchairSim(world, robot, sensors, physics, randomization, seed=0) for _ in range(self.num_envs)]
-        self.tasks = [NavigationTask(sim, dataclasses.replace(task), reward) for sim in self.sims]
+        self.tasks = [NavigationTask(sim, dataclasses.replace(task), reward, worlds) for sim in self.sims]
         self.sim, self.task = self.sims[0], self.tasks[0]
         self.range_keys = list(sensors)
         self._last: list[tuple] = [None] * self.num_envs

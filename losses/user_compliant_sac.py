@@ -1,4 +1,4 @@
-"""User-compliant SAC (Sec. 4.3, Algorithm 7, Eq. 4.4-4.12; THESIS_NOTES 5).
+"""User-compliant SAC (Sec. 4.3, Algorithm 7, Eq. 4.4-4.12; docs/thesis_notes.md §5).
 
 :class:`UserCompliantSACLoss` is SAC with the entropy regulariser alpha log pi replaced by the
 risk-discounted forward KL from the user's intent prior to the policy. Per transition (s, a, r, s', d),
@@ -14,7 +14,7 @@ the risk of the user's command ``risk`` = r in [0, 1]^k (``wcrl.envs.Risk``):
     loss_alpha  = mean_batch ( log_alpha (delta - D'(s)) ),       D' detached           (4.7-4.9)
 
 Eq. 4.3 as printed carries a spurious leading -1/2 (not copied); Algorithm 7 line 19 prints the
-temperature update with the opposite sign: this follows Eq. 4.9 (THESIS_NOTES 5), the dual ascent on
+temperature update with the opposite sign: this follows Eq. 4.9 (docs/thesis_notes.md §5), the dual ascent on
 the constraint D' <= delta ("target divergence", ``delta``: Table 4.1 shaky 0.3, laggy 0.5, twitchy
 1.2). d loss_alpha / d log_alpha = delta - mean D', so a gradient-descent step *raises* alpha while
 the divergence is above delta and lowers it below. As SACLoss does, the dual variable is

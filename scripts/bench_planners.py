@@ -101,7 +101,7 @@ def bench_dlaff(inputs: list[dict], samples: int) -> dict[str, dict]:
 
 
 def bench_follower(inputs: list[dict], samples: int) -> dict:
-    from wcrl.policies import PathFollower
+    from wcrl.drivers import PathFollower
     from wcrl.sim.world import load_world
 
     world = load_world("wst_train")

@@ -90,7 +90,6 @@ def make_wcrl(loss_cls, buffer_size: int, seed: int, fused_adam: bool = True, fu
     buffer = ReplayBuffer(storage=LazyTensorStorage(n), batch_size=BATCH)
     buffer.extend(data.select(*loss.in_keys, strict=False))
     trainer = SimpleNamespace(buffer=buffer, loss=loss, optimizers=optimizers, updates=0,
-                              demo_buffer=None, demo_bc_weight=0.0,  # train.demos off, as by default
                               cfg=SimpleNamespace(train=SimpleNamespace(grad_clip=None)),
                               parts=SimpleNamespace(target_updater=updater))
 

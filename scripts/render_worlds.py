@@ -3,6 +3,7 @@
     python scripts/render_worlds.py                   # all worlds -> docs/worlds/*.png
     python scripts/render_worlds.py --check-paths     # ... and report the free fraction of each path
     python scripts/render_worlds.py --worlds arena --out /tmp/w
+    python scripts/render_worlds.py --procedural 4    # also 4 generated buildings -> docs/worlds/procedural_<seed>.png
 
 The arena (Fig. 4.2) has no fixed layout: its figure shows one layout sampled by the simulator
 (``WheelchairSim(world, seed=0).respawn_arena()``) with a start pose and goals drawn the way the
@@ -144,6 +145,25 @@ def render_arena(world: World, path: Path, n_goals: int | None = None, seed: int
     fig.savefig(path, dpi=dpi, bbox_inches="tight", pad_inches=0.1)
 
 
+def render_generated(seed: int, path: Path, dpi: int = 120) -> None:
+    """One generated building (``world=procedural``'s generator, seed ``seed``) with one episode's
+    start pose and goals, drawn as a scenario."""
+    from dataclasses import replace
+
+    from wcrl.envs.factory import _generator_config
+    from wcrl.sim.generator import generate_world
+
+    gen = generate_world(_generator_config({}), np.random.default_rng(seed))
+    sim = WheelchairSim(gen.world)
+    try:
+        scenario, _ = gen.episode(np.random.default_rng(seed), sim.pose_is_free)
+    finally:
+        sim.close()
+    world = replace(gen.world, scenarios=(scenario,))
+    render_world(world, path=path, dpi=dpi, title=f"procedural (seed {seed}): {gen.world.description}")
+    print(f"procedural seed {seed}: wrote {path}")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "worlds", help="output folder (default docs/worlds)")
@@ -152,7 +172,11 @@ def main(argv=None) -> int:
     ap.add_argument("--step", type=float, default=0.1, help="sample spacing along the paths, m")
     ap.add_argument("--seed", type=int, default=0, help="seed of the arena layout")
     ap.add_argument("--dpi", type=int, default=120)
+    ap.add_argument("--procedural", type=int, default=0, metavar="N",
+                    help="also draw N generated buildings (seeds 0..N-1, conf/world/procedural.yaml) with an episode each")
     args = ap.parse_args(argv)
+    for seed in range(args.procedural):
+        render_generated(seed, args.out / f"procedural_{seed}.png", args.dpi)
     names = args.worlds or available_worlds()
     for name in names:
         world = load_world(name)

@@ -30,7 +30,8 @@ from pathlib import Path
 import torch
 from omegaconf import OmegaConf
 
-from wcrl.checkpoint import load_checkpoint, replace_dir_atomic, write_text_atomic
+from wcrl.checkpoint import load_checkpoint, replace_dir_atomic, save_checkpoint, write_text_atomic
+from wcrl.safe_config import config_from_text
 from wcrl.evaluate import evaluate
 from wcrl.reproduce import eval_config
 from wcrl.train import plot_history
@@ -66,13 +67,13 @@ def _write_shipment(dest: Path, args, ckpt: dict, last: dict) -> dict:
     """policy.pt, learning curve, evaluation, provenance and config of a shipment, written into ``dest``."""
     # ship the weights and what rebuilds the policy; not the optimizer state (smaller file)
     shipped = {k: ckpt[k] for k in ("format", "step", "updates", "best", "loss", "algo", "config", "history")}
-    torch.save(shipped, dest / "policy.pt")
-    cfg0 = OmegaConf.create(ckpt["config"])
+    save_checkpoint(shipped, dest / "policy.pt")  # sealed: a SHA-256 of the payload, checked on every load
+    cfg0 = config_from_text(ckpt["config"], "checkpoint")
     # the learning curve from the run's full history (the run may have been stopped before its end)
     plot_history(last["history"], dest / "learning_curve.png", f"{args.name}: {last['algo']} on {cfg0.world.name} (seed {cfg0.seed})",
                  int(cfg0.train.eval_episodes))
     evals = evaluate_shipped(dest, args.worlds, args.episodes, args.max_steps)
-    cfg = OmegaConf.create(ckpt["config"])
+    cfg = cfg0
     shared = OmegaConf.select(cfg, "task.reward.mode") == "shared_control"
     prov = {
         "name": args.name,

@@ -1,6 +1,6 @@
 """Regenerate Table 3.4 (RL and RL(safe), training and unseen env) from a checkpoint.
 
-    python scripts/table3_4.py [--checkpoint policies/sac_wst/best.pt] [--episodes 100] [--out docs/results]
+    python scripts/table3_4.py [--checkpoint policies/sac_wst/policy.pt] [--episodes 100] [--out docs/results]
                                [--from-shipped | --dwa-from-shipped]
 
 Writes ``table3_4.md`` (wcrl's numbers with the thesis's in brackets) and, per world and variant,

@@ -2,12 +2,12 @@
 
     python scripts/table5_5.py [--episodes 10] [--assist uc_sac_laggy_wst,uc_sac_laggy_dr] [--out docs/results/ch5]
 
-The simulated head-control user (``user=head_control``, ``wcrl/envs/head_user.py``: the autonomous
+The simulated head-control user (``user=head_control``, ``envs/head_user.py``: the autonomous
 policy's intent through the head interface's limits: constant forward speed, continuous yaw within
 the calibrated range, smoothing lag, occasional large head movements) drives the real-world
 circuit (``world=real_circuit``) unassisted and assisted by each shipped model of ``--assist``
 (``policies/manifest.yaml`` names). Writes ``table5_5.md`` next to the thesis's numbers
-(THESIS_NOTES 5: collisions 4.77 -> 0.38 per run, time 159.4 -> 135.4 s, clearance 31.8 -> 36.8 cm,
+(docs/thesis_notes.md §5: collisions 4.77 -> 0.38 per run, time 159.4 -> 135.4 s, clearance 31.8 -> 36.8 cm,
 agreeability 0.74). In simulation a collision ends the episode, so "collisions per run" is the
 crash rate (at most 1); the thesis's trials went on after a collision.
 """

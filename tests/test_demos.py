@@ -12,8 +12,6 @@ from wcrl.demos import collect_demos, demo_env_config, path_ahead
 from wcrl.sim.world import load_world
 from wcrl.train import Trainer
 
-from test_train import tiny_cfg
-
 KEYS = ["observation", "action", ("next", "reward"), ("next", "done"), ("next", "terminated"), ("next", "observation")]
 
 
@@ -29,6 +27,7 @@ def test_path_ahead_starts_at_the_start_and_skips_the_stretch_behind():
     assert ahead0[1] == (7.55, 4.3) and ahead0[-1] == path[-1]
 
 
+@pytest.mark.slow
 def test_collect_demos_follower_episodes_of_the_training_resets():
     cfg = compose("train", ["train.demos.episodes=3", "world.max_steps=150",
                             "train.demos.task={train_scenario_weights:{sc2:1},train_subgoal_weights:{sc2:[0,0,0,1,0]}}"])
@@ -49,7 +48,8 @@ def test_collect_demos_follower_episodes_of_the_training_resets():
     assert torch.equal(again["action"], data["action"])
 
 
-def test_trainer_mixes_demonstrations_into_every_batch(tmp_path):
+@pytest.mark.slow
+def test_trainer_mixes_demonstrations_into_every_batch(tmp_path, tiny_cfg):
     cfg = tiny_cfg("train.resume=null", "train.demos.episodes=2", "train.demos.batch_fraction=0.25")
     tr = Trainer(cfg, tmp_path / "d")
     try:
@@ -82,7 +82,7 @@ def test_trainer_mixes_demonstrations_into_every_batch(tmp_path):
     ("train.demos.follower={speed:1}", r"train.demos.follower: unknown PathFollower option\(s\) \['speed'\]"),
     ("algo=dqn", r"train.demos needs the continuous \(v, w\) action"),
 ])
-def test_demo_configuration_errors(override, match, tmp_path):
+def test_demo_configuration_errors(override, match, tmp_path, tiny_cfg):
     with pytest.raises(ValueError, match=match):
         Trainer(tiny_cfg("train.resume=null", "train.demos.episodes=1", override), tmp_path / "x")
 
@@ -93,7 +93,7 @@ def test_demos_refuse_the_procedural_arena():
         collect_demos(cfg, KEYS, 0)
 
 
-def test_bc_term_trains_the_actor_toward_the_demonstrated_actions(tmp_path):
+def test_bc_term_trains_the_actor_toward_the_demonstrated_actions(tmp_path, tiny_cfg):
     """train.demos.bc_weight: || mu(s) - a_demo ||^2 on the demo samples, through the actor's parameters
     only; a few updates on it alone bring the deterministic actions toward the follower's."""
     from wcrl.algos import param_groups

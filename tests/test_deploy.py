@@ -104,11 +104,11 @@ def test_stale_inputs_give_zero_within_the_watchdog_time():
     assert (v, w) == (0.0, 0.0) and reason.startswith("no sonar[0]")
     _feed(ctl, 0.0)
     assert ctl.step(0.05)[2] == OK
-    for i in range(11):  # sonar 4 stops, the rest keep coming
+    for i in range(11):  # sonar 4 stops, the rest keep coming (stamps never after the clock: that is a fault)
         if i != 4:
-            ctl.update_sonar(i, 2.0, 0.2)
-    ctl.update_odom(0.0, 0.0, 0.2)
-    ctl.update_user(0.5, 0.0, 0.2)
+            ctl.update_sonar(i, 2.0, 0.1)
+    ctl.update_odom(0.0, 0.0, 0.1)
+    ctl.update_user(0.5, 0.0, 0.1)
     assert ctl.step(0.1)[2] == OK
     v, w, reason = ctl.step(0.1001)
     assert (v, w) == (0.0, 0.0) and reason.startswith("stale sonar[4]")
@@ -318,6 +318,7 @@ def _start(ros, name: str, args: list[str]) -> subprocess.Popen:
     return p
 
 
+@pytest.mark.slow
 def test_ros_hardware_in_the_loop_course_and_sonar_loss(ros_master, checkpoint):
     """roscore + the simulated chair + the deployment node (trial mode, participant 2 run 0 =
     no assistance): the scripted joystick drives a short course, the run is recorded; the sonar

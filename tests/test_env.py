@@ -39,6 +39,7 @@ def test_check_env_specs_serial_env(world):
     env.close()
 
 
+@pytest.mark.slow
 def test_check_env_specs_parallel_env():
     env = make_batched_env(compose("config", ["world=wst_train"]), num_envs=2, parallel=True)
     assert isinstance(env, ParallelEnv)
@@ -122,6 +123,7 @@ def test_gymnasium_checker_passes():
     env.close()
 
 
+@pytest.mark.slow
 def test_main_job_writes_picture_and_metrics(tmp_path):
     from wcrl.drive import drive
 

@@ -30,11 +30,59 @@ def test_safety_stops_forward_motion_into_a_front_obstacle():
     assert stop and torch.equal(action, torch.zeros(2))
 
 
+def _filtered_at(ranges: dict, action):
+    f = SafetyFilter(LAYOUT, 0.67, 1.3, threshold=0.25)
+    sonar = torch.full((11,), 3.0)
+    for i, r in ranges.items():
+        sonar[i] = r
+    td = f(TensorDict({"sonar": sonar, "action": torch.tensor(action)}, []))
+    return td["action"], bool(td["safety_stop"])
+
+
 def test_safety_lets_the_chair_back_away_or_turn_in_place():
     action, stop = _filtered(0, [-0.5, 0.0])
     assert not stop and torch.equal(action, torch.tensor([-0.5, 0.0]))
-    action, stop = _filtered(0, [0.0, 1.0])  # the front mount moves sideways, not toward the wall
-    assert not stop
+    # turning in place 0.2 m from a front obstacle: the front corners (0.86 m from the axle) stay 0.14 m off it
+    assert not _filtered_at({0: 0.2}, [0.0, 1.0])[1]
+    # at 0.1 m they would sweep to 0.04 m of it: the footprint rule stops that
+    assert _filtered_at({0: 0.1}, [0.0, 1.0])[1]
+
+
+def test_safety_drives_straight_through_a_90cm_door():
+    """The deadlock of the first rule: in a 90 cm door every side sonar reads ~0.13 m (below s_min), and
+    driving straight on keeps the footprint's clearance, so it is not stopped (the mount-point rule
+    stopped it: the front-corner mounts move toward their axes)."""
+    sides = {i: 0.13 for i in range(5, 11)}
+    sides |= {3: 0.2, 4: 0.2}  # the +-60 degree front sonars see the jambs
+    action, stop = _filtered_at(sides, [0.6, 0.0])
+    assert not stop and torch.equal(action, torch.tensor([0.6, 0.0]))
+    assert _filtered_at(sides, [0.3, 1.0])[1]  # swinging into the jamb is stopped
+
+
+def test_safety_samples_again_while_stopped():
+    """With the policy given, an unsafe draw is replaced by the first safe one (Fig. 3.10 samples)."""
+    from tensordict.nn import TensorDictModuleBase
+
+    class Draws(TensorDictModuleBase):
+        in_keys, out_keys = ["sonar"], ["action"]
+
+        def __init__(self, actions):
+            super().__init__()
+            self.actions, self.i = actions, 0
+
+        def forward(self, td):
+            td.set("action", torch.tensor(self.actions[min(self.i, len(self.actions) - 1)]))
+            self.i += 1
+            return td
+
+    sonar = torch.full((11,), 3.0)
+    sonar[0] = 0.1
+    f = SafetyFilter(LAYOUT, 0.67, 1.3, threshold=0.25, policy=Draws([[0.8, 0.0], [0.7, 0.1], [-0.4, 0.2]]), resamples=5)
+    td = f(TensorDict({"sonar": sonar}, []))
+    assert not bool(td["safety_stop"]) and torch.equal(td["action"], torch.tensor([-0.4, 0.2]))
+    f = SafetyFilter(LAYOUT, 0.67, 1.3, threshold=0.25, policy=Draws([[0.8, 0.0]]), resamples=3)
+    td = f(TensorDict({"sonar": sonar}, []))
+    assert bool(td["safety_stop"]) and torch.equal(td["action"], torch.zeros(2))
 
 
 def test_safety_side_sonar_blocks_turning_into_the_wall_only():
@@ -53,18 +101,7 @@ def test_safety_batched():
     assert td["safety_stop"].squeeze(-1).tolist() == [False, True, False]
 
 
-@pytest.fixture(scope="module")
-def tiny_checkpoint(tmp_path_factory):
-    from wcrl.train import train
-
-    run = tmp_path_factory.mktemp("run")
-    cfg = compose("train", ["train.total_steps=200", "train.init_random_steps=100", "train.batch_size=32", "train.buffer_size=1000",
-                            "train.num_envs=2", "train.frames_per_batch=20", "train.eval_every=200", "train.eval_episodes=1",
-                            "train.checkpoint_every=200", "world.max_steps=50", "train.progress_bar=false"])
-    train(cfg, run)
-    return run / "checkpoints" / "best.pt"
-
-
+@pytest.mark.slow
 @pytest.mark.parametrize("safety", [False, True])
 def test_evaluate_writes_tables(tiny_checkpoint, tmp_path, safety):
     from wcrl.evaluate import evaluate
@@ -91,6 +128,7 @@ def test_table_builders(tmp_path):
     assert "75.0% (93.3%)" in t5 and (tmp_path / "t5.md").exists()
 
 
+@pytest.mark.slow
 def test_ship_policy_reevaluate_updates_only_the_evaluation(tiny_checkpoint, tmp_path):
     """scripts/ship_policy.py --reevaluate: the stored evaluation is re-run with more episodes; the
     rest of the provenance is kept, and a folder that is not a shipped policy is a clear error."""
@@ -117,121 +155,38 @@ def test_ship_policy_reevaluate_updates_only_the_evaluation(tiny_checkpoint, tmp
         ship.main(["--reevaluate", str(tmp_path / "nothing"), "--episodes", "1"])
 
 
-def test_segment_success_script(tiny_checkpoint, tmp_path):
-    """scripts/segment_success.py: one row per subgoal of the scenario, rates that add up to 1, the
-    training starts forced to that subgoal; a scenario without training starts is refused."""
-    import importlib.util
-    from pathlib import Path
-
-    spec = importlib.util.spec_from_file_location("segment_success", Path(__file__).resolve().parents[1] / "scripts" / "segment_success.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    rows = mod.main([str(tiny_checkpoint), "--scenario", "sc2", "--episodes", "2", "--max-steps", "15", "--draw", str(tmp_path / "d")])
-    assert [r["subgoal"] for r in rows] == [0, 1, 2, 3, 4] and [r["task"] for r in rows] == [7, 8, 9, 10, 11]
-    assert sorted(p.name for p in (tmp_path / "d").glob("*.png")) == [f"segment_{k}.png" for k in range(5)]
-    for r in rows:
-        assert abs(r["reached"] + r["crash"] + r["other"] - 1.0) < 1e-9 and r["episodes"] == 2
-    with pytest.raises(SystemExit, match="not a training scenario"):
-        mod.main([str(tiny_checkpoint), "--scenario", "combined", "--episodes", "1"])
-
-
-def test_handover_states_script(tiny_checkpoint, capsys):
-    """scripts/handover_states.py: whole-scenario runs list one hand-over per subgoal reached (none after the
-    last), and episodes started from given hand-over poses start there: a pose inside subgoal k's circle
-    reaches it at once, from the pool, every time; the scripted driver from given poses."""
-    import importlib.util
-    from pathlib import Path
-
-    spec = importlib.util.spec_from_file_location("handover_states", Path(__file__).resolve().parents[1] / "scripts" / "handover_states.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    runs, n_goals = mod.whole_runs(str(tiny_checkpoint), "sc2", 2, seed=3)
-    assert n_goals == 5 and len(runs) == 2
-    for r in runs:
-        assert r["outcome"] in ("success", "crash", "stopped") and 0 <= r["goals"] <= n_goals
-        assert len(r["handovers"]) == min(r["goals"], n_goals - 1)
-    at_goal = (10.45, 5.8, -1.5708)  # subgoal 1 of sc2 (corridor 2, heading south)
-    row = mod.from_handover(str(tiny_checkpoint), "sc2", n_goals, 1, [at_goal], episodes=2, max_steps=5, seed=0)
-    assert row["reached"] == 1.0 and row["from_pool"] == 2
-    far = (8.85, 5.5, 1.5708)  # corridor 1, 2.3 m from subgoal 1 behind the block: not in 5 steps
-    row = mod.from_handover(str(tiny_checkpoint), "sc2", n_goals, 1, [far], episodes=1, max_steps=5, seed=0)
-    assert row["reached"] == 0.0 and row["from_pool"] == 1
-    # --from-pose: the same from the command line (yaw in degrees), no whole runs
-    out = mod.main([str(tiny_checkpoint), "--from-pose", "10.45,5.8,-90", "--subgoal", "1", "--from-handover", "2",
-                    "--max-steps", "5"])
-    assert out["from_pose"]["reached"] == 1.0 and out["from_pose"]["episodes"] == 2
-    # --scripted: the privileged path follower leaves the lift from its turn point, not from where the
-    # policies hand over to subgoal 11 (on the door's axis, 0.44 m short of it: no turn fits there)
-    out = mod.main([str(tiny_checkpoint), "--from-pose", "14.88,2.74,-10", "--from-pose", "14.44,2.97,5", "--subgoal", "4",
-                    "--from-handover", "2", "--max-steps", "400", "--scripted"])
-    assert out["from_pose"]["reached"] == 0.5 and out["from_pose"]["crash"] == 0.5
-    for bad, why in ((["--from-pose", "10.45,5.8", "--subgoal", "1"], "takes X,Y,YAW_DEG"),
-                     (["--from-pose", "10.45,5.8,0", "--subgoal", "5"], "needs --subgoal K with 0 < K < 5")):
-        with pytest.raises(SystemExit):
-            mod.main([str(tiny_checkpoint), *bad])
-        assert why in capsys.readouterr().err
-
-
-def test_scan_checkpoints_script(tiny_checkpoint, tmp_path, monkeypatch):
-    """scripts/scan_checkpoints.py: every step_<N>.pt in step order, the same start poses for each (same
-    weights -> same figures), results cached so a re-run evaluates nothing new; no snapshots is refused."""
-    import importlib.util
-    import shutil
-    from pathlib import Path
-
-    spec = importlib.util.spec_from_file_location("scan_checkpoints", Path(__file__).resolve().parents[1] / "scripts" / "scan_checkpoints.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    ck = tmp_path / "run" / "checkpoints"
-    ck.mkdir(parents=True)
-    for n in (1000, 200):
-        shutil.copy(tiny_checkpoint, ck / f"step_{n}.pt")
-    rows = mod.main([str(tmp_path / "run"), "--scenarios", "sc1", "sc2", "--episodes", "2"])
-    assert [r["file"] for r in rows] == ["step_200.pt", "step_1000.pt"]  # numeric, not lexical, order
-    assert rows[0]["results"] == rows[1]["results"]
-    for r in rows:
-        assert set(r["results"]) == {"sc1", "sc2"}
-        for v in r["results"].values():
-            assert 0.0 <= v["full_success"] <= v["goal_success"] <= 1.0 and v["collisions"] >= 0
-    assert (ck / "scan.json").is_file()
-
-    def boom(*a, **k):
-        raise AssertionError("cached results were evaluated again")
-
-    monkeypatch.setattr(mod, "scan_one", boom)
-    assert mod.main([str(tmp_path / "run"), "--episodes", "2"]) == rows
-    with pytest.raises(SystemExit, match="no step_<N>.pt checkpoints"):
-        mod.main([str(tmp_path), "--episodes", "1"])
-
-
-def test_policy_trained_with_reset_weights_evaluates_on_another_world(tiny_checkpoint, tmp_path):
-    """A checkpoint trained with train_scenario_weights / train_subgoal_weights (names of the training
-    world's scenarios) loads on the unseen world: those training-only weights are dropped there, kept
-    on the training world."""
+def test_old_checkpoint_with_removed_start_settings_evaluates_on_any_world(tiny_checkpoint, tmp_path):
+    """A checkpoint written before the start-distribution settings were removed (it stores
+    train_scenario_weights / handover_start_p / ...) loads on the unseen world by name and by
+    world.file=<path>: the removed keys are dropped (wcrl.tasks.navigation.REMOVED_TASK_KEYS)."""
     from omegaconf import OmegaConf
 
-    from wcrl.evaluate import load_policy, policy_config
+    from wcrl.checkpoint import load_checkpoint, save_checkpoint
+    from wcrl.evaluate import load_policy
 
-    ckpt = torch.load(tiny_checkpoint, weights_only=True)
+    ckpt = load_checkpoint(tiny_checkpoint)
     cfg = OmegaConf.create(ckpt["config"])
     cfg.task.task.train_scenario_weights = {"sc1": 1, "sc2": 2}
     cfg.task.task.train_subgoal_weights = {"sc2": [4, 1, 1, 3, 1]}
+    cfg.task.task.handover_start_p = 0.5
     ckpt["config"] = OmegaConf.to_yaml(cfg)
     path = tmp_path / "weighted.pt"
-    torch.save(ckpt, path)
-    unseen = compose("evaluate", ["checkpoint=x", "world=wst_unseen"]).world
-    env, policy, pcfg = load_policy(path, unseen, {"reset_mode": "eval"})
-    try:
-        assert pcfg.task.task.train_scenario_weights is None and pcfg.task.task.train_subgoal_weights is None
-        env.base_env.set_scenario("path1")
-        td = env.reset()
-        assert policy(td)["action"].shape[-1] == 2
-    finally:
-        env.close()
-    same = policy_config(ckpt, compose("evaluate", ["checkpoint=x", "world=wst_train"]).world)
-    assert dict(same.task.task.train_scenario_weights) == {"sc1": 1, "sc2": 2}
+    save_checkpoint(ckpt, path)
+    from wcrl.sim.world import load_world
+
+    for world in (compose("evaluate", ["checkpoint=x", "world=wst_unseen"]).world,
+                  compose("evaluate", ["checkpoint=x", f"world.file={load_world('wst_unseen').source}"]).world):
+        env, policy, pcfg = load_policy(path, world, {"reset_mode": "eval"})
+        try:
+            assert "train_scenario_weights" in pcfg.task.task  # stored, and ignored by the task
+            env.base_env.set_scenario("path1")
+            td = env.reset()
+            assert policy(td)["action"].shape[-1] == 2
+        finally:
+            env.close()
 
 
+@pytest.mark.slow
 def test_ship_policy_writes_nothing_until_the_evaluation_succeeds(tiny_checkpoint, tmp_path, monkeypatch):
     """scripts/ship_policy.py: a shipment lands in <policies>/<name>/ with provenance and manifest entry;
     a second one whose evaluation fails leaves the first exactly as it was (no staging folder left)."""
@@ -268,16 +223,21 @@ def test_ship_policy_writes_nothing_until_the_evaluation_succeeds(tiny_checkpoin
     assert sorted(p.name for p in pol.iterdir()) == ["manifest.yaml", "tiny"]
 
 
+@pytest.mark.slow
 def test_turn_window_script():
-    """scripts/turn_window.py: the lift's 180-degree turn fits around its turn point and not where the
+    """wcrl.sim.turn_window on wst_train_tight: the lift's 180-degree turn fits around its turn point and not where the
     policy hands over to subgoal 11 (0.44 m short of it), the clockwise turn on the mirror spot; bad
     arguments are refused."""
     import importlib.util
     from pathlib import Path
 
-    spec = importlib.util.spec_from_file_location("turn_window", Path(__file__).resolve().parents[1] / "scripts" / "turn_window.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    from wcrl.sim import turn_window as tw
+
+    class mod:  # the tight lift (the pre-2026-12-17 wst_train) these spots belong to
+        @staticmethod
+        def main(argv):
+            return tw.main(["--world", "wst_train_tight", *argv])
+
     out = mod.main(["--at", "14.8,2.75", "--half", "0.02", "--from", "-10", "--to", "184", "--step", "8"])
     assert out["feasible"] == out["cells"] == 9
     out = mod.main(["--at", "14.44,2.97", "--half", "0.02", "--from", "-10", "--to", "184", "--step", "8"])
@@ -294,6 +254,7 @@ def test_turn_window_script():
         mod.main(["--at", "14.8,2.75", "--from", "0", "--to", "90", "--crash-range", "-1"])
 
 
+@pytest.mark.slow
 def test_table3_4_script_runs_the_rl_rows_and_reads_the_shipped_dwa_rows(tiny_checkpoint, tmp_path):
     """scripts/table3_4.py --dwa-from-shipped: the RL and RL(safe) rows evaluated from the checkpoint (one
     folder per world and variant), the DWA rows the stored planner runs of docs/results/planners."""

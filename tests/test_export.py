@@ -13,26 +13,21 @@ from wcrl.checkpoint import CheckpointError
 pytest.importorskip("onnxruntime")
 pytest.importorskip("onnx")
 
-TINY = ["train.total_steps=200", "train.init_random_steps=100", "train.batch_size=32", "train.buffer_size=1000",
-        "train.num_envs=2", "train.frames_per_batch=20", "train.eval_every=200", "train.eval_episodes=1",
-        "train.checkpoint_every=200", "world.max_steps=50", "train.progress_bar=false"]
 STEPS = 50
 
 
 @pytest.fixture(scope="module", params=["sac", "dqn"])
-def exported(request, tmp_path_factory):
-    """A tiny training run, its exports and a 50-step deterministic rollout of the TorchRL policy."""
-    from wcrl.config import compose
+def exported(request, tmp_path_factory, tiny_run):
+    """The session's tiny training run of the algo, its exports and a 50-step deterministic rollout of
+    the TorchRL policy."""
     from wcrl.envs.discrete import DiscreteActions
     from wcrl.export import _find_transform, export_onnx, export_torchscript, load_for_export
-    from wcrl.train import train
 
     algo = request.param
-    run = tmp_path_factory.mktemp(f"export_{algo}")
-    train(compose("train", TINY + [f"algo={algo}"]), run)
-    ckpt = run / "checkpoints" / "best.pt"
-    ts_path = export_torchscript(ckpt, run / "out" / "policy.ts")
-    onnx_path = export_onnx(ckpt, run / "out" / "policy.onnx")
+    ckpt = tiny_run(algo) / "checkpoints" / "best.pt"
+    out = tmp_path_factory.mktemp(f"export_{algo}")
+    ts_path = export_torchscript(ckpt, out / "policy.ts")
+    onnx_path = export_onnx(ckpt, out / "policy.onnx")
     mod, env, policy, cfg = load_for_export(ckpt)
     with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
         td = env.rollout(STEPS, policy, break_when_any_done=False)
@@ -52,6 +47,7 @@ def _check(algo, out, ref):
         torch.testing.assert_close(out, ref, atol=1e-5, rtol=0)
 
 
+@pytest.mark.slow
 def test_plain_module_matches_torchrl_policy(exported):
     obs, act = exported["obs"], exported["act"]
     assert obs.shape == (STEPS, 16) and act.shape == (STEPS, 2)
@@ -63,6 +59,7 @@ def test_plain_module_matches_torchrl_policy(exported):
     _check(exported["algo"], mod(obs), act)  # batched
 
 
+@pytest.mark.slow
 def test_torchscript_matches(exported):
     ts = torch.jit.load(str(exported["ts"]))
     obs, act = exported["obs"], exported["act"]
@@ -72,6 +69,7 @@ def test_torchscript_matches(exported):
         _check(exported["algo"], ts(obs), act)  # batch > 1
 
 
+@pytest.mark.slow
 def test_onnx_matches(exported):
     import onnx
 
@@ -89,6 +87,7 @@ def test_onnx_matches(exported):
     assert pol(obs[0]).shape == (2,)
 
 
+@pytest.mark.slow
 def test_io_json(exported):
     io = json.loads(exported["onnx"].with_name("policy_io.json").read_text())
     assert io == json.loads(exported["ts"].with_name("policy_io.json").read_text())
@@ -102,6 +101,7 @@ def test_io_json(exported):
     assert io["algo"] == exported["algo"]
 
 
+@pytest.mark.slow
 def test_latency(exported):
     from wcrl.export import OnnxPolicy, latency
 
@@ -123,6 +123,7 @@ def test_corrupt_checkpoint_raises(tmp_path):
         deterministic_actor_module(tmp_path / "missing.pt")
 
 
+@pytest.mark.slow
 def test_export_script(exported, tmp_path, capsys):
     import importlib.util
     from pathlib import Path

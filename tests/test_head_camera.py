@@ -101,6 +101,7 @@ def _write_video(path, frames, fps=10.0):
     vw.release()
 
 
+@pytest.mark.slow
 def test_video_commands_turn_expected_way(tmp_path, detector, astronaut_bgr, base_shift):
     """Neutral (calibration) -> head to the user's left (nose to the image right, raw frame) -> to the
     user's right -> raised (nose up) -> face gone; read back from an .avi through read_frames."""

@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from hydra import compose, initialize_config_module
 from hydra.core.global_hydra import GlobalHydra
 
@@ -41,12 +43,14 @@ def _multirun(tmp_path: Path, launcher: str) -> list[dict]:
     return [json.loads((tmp_path / str(s) / "metrics.json").read_text())[0] for s in (0, 1)]
 
 
+@pytest.mark.slow
 def test_multirun_basic_launcher(tmp_path):
     rows = _multirun(tmp_path, "basic")
     assert all(r["steps"] <= 40 for r in rows)
     assert rows[0] != rows[1]  # different seeds, different random drives
 
 
+@pytest.mark.slow
 def test_multirun_joblib_launcher(tmp_path):
     rows = _multirun(tmp_path, "local_parallel")
     assert len(rows) == 2 and rows[0] != rows[1]

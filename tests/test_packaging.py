@@ -34,6 +34,7 @@ def wheel(tmp_path_factory) -> Path:
     return next(out.glob("wcrl-*.whl"))
 
 
+@pytest.mark.slow
 def test_wheel_contains_configs_and_worlds(wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
     for f in ["wcrl/conf/config.yaml", "wcrl/conf/sensors/sonar.yaml", "wcrl/conf/world/wst_train.yaml",
@@ -41,6 +42,7 @@ def test_wheel_contains_configs_and_worlds(wheel):
         assert f in names, f
 
 
+@pytest.mark.slow
 def test_hydra_finds_configs_in_plain_wheel(wheel, tmp_path):
     target = tmp_path / "site"
     zipfile.ZipFile(wheel).extractall(target)  # a pure-Python wheel installs by extraction

@@ -1,4 +1,4 @@
-"""Pin the simulated physics and sensors (THESIS_NOTES 1): ranges, speeds, limits, odometry,
+"""Pin the simulated physics and sensors (docs/thesis_notes.md §1): ranges, speeds, limits, odometry,
 crash, ramps, the 90 cm door, seeding and domain randomisation.
 
 Small hand-built worlds (``parse_world``); each test builds its own simulator (~50 ms), because a

@@ -207,6 +207,7 @@ def test_dwa_open_space_and_facing_a_wall():
     assert dec.v < 0.6
 
 
+@pytest.mark.slow
 def test_dwa_drives_wst_sc1_first_subgoals():
     """The planner drives Sc.1 through the 90-degree corridor turn (subgoals 1 and 2) without a
     crash, within a step budget (it reaches them in about 21 s of simulated time)."""

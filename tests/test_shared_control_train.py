@@ -13,22 +13,20 @@ from wcrl.config import compose
 from wcrl.evaluate_shared import evaluate_user
 from wcrl.train import Trainer, seeded_transforms, train
 
-TINY = [
-    "+experiment=assist", "user=laggy", "train.total_steps=120", "train.init_random_steps=40", "train.batch_size=16",
-    "train.buffer_size=1000", "train.num_envs=2", "train.frames_per_batch=20", "train.eval_every=120",
-    "train.eval_episodes=1", "train.checkpoint_every=60", "train.utd_ratio=0.1", "world.max_steps=40",
-    "train.progress_bar=false", "algo.model.hidden=[32,32]",
-]
+# the tiny budget of tests/conftest.py, shorter, with the laggy user in the arena
+ASSIST = ["+experiment=assist", "user=laggy", "train.total_steps=120", "train.init_random_steps=40", "train.batch_size=16",
+          "train.eval_every=120", "train.checkpoint_every=60", "world.max_steps=40"]
 
 
 @pytest.fixture(scope="module", params=["uc_sac", "sac_agreeability"])
-def trained(request, tmp_path_factory):
+def trained(request, tmp_path_factory, tiny_cfg):
     run_dir = tmp_path_factory.mktemp(request.param)
-    cfg = compose("train", TINY + [f"algo={request.param}"])
+    cfg = tiny_cfg(*ASSIST, f"algo={request.param}")
     out = train(cfg, run_dir)
     return request.param, cfg, run_dir, out
 
 
+@pytest.mark.slow
 def test_assistive_training_runs_and_stores_user_keys(trained):
     algo, cfg, run_dir, out = trained
     assert out["step"] == 120 and out["updates"] > 0
@@ -44,6 +42,7 @@ def test_assistive_training_runs_and_stores_user_keys(trained):
         assert {"user_prior_loc", "user_prior_scale", "risk"} <= keys
 
 
+@pytest.mark.slow
 def test_resume_restores_the_users_random_stream(trained, tmp_path):
     algo, cfg, run_dir, _ = trained
     cfg = cfg.copy()
@@ -57,6 +56,7 @@ def test_resume_restores_the_users_random_stream(trained, tmp_path):
         t.close()
 
 
+@pytest.mark.slow
 def test_evaluate_assistive_model_on_the_combined_scenario(trained):
     algo, _, run_dir, _ = trained
     cfg = compose("evaluate_shared", [f"assist={run_dir / 'checkpoints' / 'last.pt'}", "eval.episodes=2",
@@ -73,6 +73,7 @@ def test_evaluate_refuses_an_autonomous_checkpoint():
         evaluate_user(cfg, "laggy")
 
 
+@pytest.mark.slow
 def test_showcase_writes_the_comparison(trained, tmp_path):
     algo, _, run_dir, _ = trained
     if algo != "uc_sac":
@@ -88,6 +89,7 @@ def test_showcase_writes_the_comparison(trained, tmp_path):
     assert json.loads(json.dumps(summary[0]["success_rate"])) >= 0.0
 
 
+@pytest.mark.slow
 def test_export_of_an_assistive_model_matches_the_policy(trained, tmp_path):
     """TorchScript export of a shared-control model: same deterministic action as the TorchRL policy
     on the 17-value observations of a rollout, and the io spec names the shared-control entries."""

@@ -30,18 +30,6 @@ from wcrl.train import Trainer, evaluate_policy, make_logger, make_train_env, tr
 ROOT = Path(__file__).resolve().parents[1]
 CONF = ROOT / "conf"
 
-# tiny budgets: every run takes a couple of seconds on one core
-TINY = [
-    "train.total_steps=200", "train.init_random_steps=60", "train.batch_size=32", "train.buffer_size=1000",
-    "train.num_envs=2", "train.frames_per_batch=20", "train.eval_every=200", "train.eval_episodes=1",
-    "train.checkpoint_every=100", "train.utd_ratio=0.1", "world.max_steps=60", "train.progress_bar=false", "algo.model.hidden=[32,32]",
-]
-
-
-def tiny_cfg(*overrides: str):
-    return compose("train", TINY + list(overrides))
-
-
 def options(group: str) -> list[str]:
     return sorted(p.stem for p in (CONF / group).glob("*.yaml"))
 
@@ -69,8 +57,9 @@ def _equal(a, b, path="") -> None:
 RUNS = [("sac", "sonar"), ("sac_torchrl", "sonar"), ("dqn", "sonar"), ("sac", "no_imu"), ("sac", "history2"), ("sac", "lidar")]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo,sensors", RUNS, ids=[f"{a}-{s}" for a, s in RUNS])
-def test_train_resume_evaluate(algo, sensors, tmp_path, capsys):
+def test_train_resume_evaluate(algo, sensors, tmp_path, capsys, tiny_cfg):
     run_dir = tmp_path / "run"
     cfg = tiny_cfg(f"algo={algo}", f"sensors={sensors}")
     out1 = train(cfg, run_dir)
@@ -111,8 +100,9 @@ def test_train_resume_evaluate(algo, sensors, tmp_path, capsys):
 # ---------------------------------------------------------------------------------------------
 # exact checkpoint round trip
 # ---------------------------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", ["sac", "dqn"])
-def test_checkpoint_round_trip(algo, tmp_path):
+def test_checkpoint_round_trip(algo, tmp_path, tiny_cfg):
     cfg = tiny_cfg(f"algo={algo}", "train.total_steps=100", "train.eval_every=1000", "train.resume=null")
     a = Trainer(cfg, tmp_path / "a")
     try:
@@ -155,7 +145,8 @@ def test_checkpoint_round_trip(algo, tmp_path):
         b.close()
 
 
-def test_min_buffer_size_holds_updates_back_after_a_resume_without_buffer(tmp_path):
+@pytest.mark.slow
+def test_min_buffer_size_holds_updates_back_after_a_resume_without_buffer(tmp_path, tiny_cfg):
     """train.min_buffer_size: a resume that did not keep the buffer collects with the resumed policy
     before updating again (no updates on a handful of fresh transitions)."""
     cfg = tiny_cfg("train.total_steps=100", "train.eval_every=1000", "train.resume=null")
@@ -183,7 +174,7 @@ def test_min_buffer_size_holds_updates_back_after_a_resume_without_buffer(tmp_pa
             b.close()
 
 
-def test_matmul_precision_is_set_and_checked(tmp_path):
+def test_matmul_precision_is_set_and_checked(tmp_path, tiny_cfg):
     """train.matmul_precision sets torch's float32 matmul precision for the run; unknown values are named."""
     try:
         b = Trainer(tiny_cfg("train.matmul_precision=medium", "train.resume=null"), tmp_path / "m")
@@ -199,7 +190,8 @@ def test_matmul_precision_is_set_and_checked(tmp_path):
         torch.set_float32_matmul_precision("highest")
 
 
-def test_precision_check_script_on_a_saved_buffer(tmp_path):
+@pytest.mark.slow
+def test_precision_check_script_on_a_saved_buffer(tmp_path, tiny_cfg):
     """scripts/precision_check.py: bf16 vs fp32 gradients on a run's state and buffer (run folder untouched)."""
     import importlib.util
     cfg = tiny_cfg("train.total_steps=100", "train.eval_every=1000", "train.resume=null", "train.save_buffer=true")
@@ -223,7 +215,8 @@ def test_precision_check_script_on_a_saved_buffer(tmp_path):
         mod.main([str(tmp_path)])
 
 
-def test_eval_scenarios_evaluate_whole_scenarios_from_their_starts(tmp_path):
+@pytest.mark.slow
+def test_eval_scenarios_evaluate_whole_scenarios_from_their_starts(tmp_path, tiny_cfg):
     """train.eval_scenarios: the in-training evaluation runs these scenarios from their (jittered) starts,
     in turn; unknown names are a clear error."""
     tr = Trainer(tiny_cfg("train.resume=null", "train.eval_scenarios=[sc2,sc1]"), tmp_path / "e")
@@ -250,14 +243,14 @@ def test_eval_scenarios_evaluate_whole_scenarios_from_their_starts(tmp_path):
             assert abs(xy[0] - start.x) <= 0.11 and abs(xy[1] - start.y) <= 0.11
     finally:
         tr.close()
-    assert tr_default_is_training_resets(tmp_path)
+    assert tr_default_is_training_resets(tiny_cfg, tmp_path)
     with pytest.raises(ValueError, match=r"train.eval_scenarios: world 'wst_train' has no scenario 'sc9'"):
         Trainer(tiny_cfg("train.resume=null", "train.eval_scenarios=[sc9]"), tmp_path / "x")
     with pytest.raises(ValueError, match=r"train.eval_scenarios must be a list of scenario names, got 'sc1'"):
         Trainer(tiny_cfg("train.resume=null", "train.eval_scenarios=sc1"), tmp_path / "y")
 
 
-def tr_default_is_training_resets(tmp_path) -> bool:
+def tr_default_is_training_resets(tiny_cfg, tmp_path) -> bool:
     tr = Trainer(tiny_cfg("train.resume=null"), tmp_path / "d")
     try:
         return tr.eval_scenarios is None and tr.eval_env.base_env.task.cfg.reset_mode == "train"
@@ -265,7 +258,7 @@ def tr_default_is_training_resets(tmp_path) -> bool:
         tr.close()
 
 
-def test_checkpoint_of_other_algo_is_refused(tmp_path):
+def test_checkpoint_of_other_algo_is_refused(tmp_path, tiny_cfg):
     cfg = tiny_cfg("algo=sac", "train.resume=null")
     a = Trainer(cfg, tmp_path / "a")
     state = a.state()
@@ -281,9 +274,10 @@ def test_checkpoint_of_other_algo_is_refused(tmp_path):
 # ---------------------------------------------------------------------------------------------
 # kill -9 and resume of the CLI; corrupt checkpoints
 # ---------------------------------------------------------------------------------------------
-def test_kill_9_then_resume(tmp_path):
+@pytest.mark.slow
+def test_kill_9_then_resume(tmp_path, tiny_cfg, tiny_overrides):
     run_dir = tmp_path / "run"
-    cmd = [sys.executable, "-m", "wcrl.train", *TINY, "train.total_steps=600", "train.checkpoint_every=100",
+    cmd = [sys.executable, "-m", "wcrl.train", *tiny_overrides, "train.total_steps=600", "train.checkpoint_every=100",
            "train.eval_every=300", f"hydra.run.dir={run_dir}"]
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     last = run_dir / "checkpoints" / "last.pt"
@@ -459,7 +453,8 @@ def test_make_logger(option, tmp_path, monkeypatch):
     assert files, f"logger {option} wrote nothing under {tmp_path}"
 
 
-def test_keep_every_and_best_metric(tmp_path, capsys):
+@pytest.mark.slow
+def test_keep_every_and_best_metric(tmp_path, capsys, tiny_cfg):
     """train.keep_every keeps step_<N>.pt snapshots; train.best_metric picks best.pt lexicographically over
     evaluation figures; a resume that changes it starts the choice anew; bad names are a clear error."""
     run = tmp_path / "k"

@@ -16,7 +16,7 @@ from wcrl.sim.simulator import WheelchairSim
 from wcrl.sim.world import Box, Pose2D, available_worlds, load_world
 
 WORLDS = available_worlds()
-EXPECTED = {"wst_train", "wst_unseen", "arena", "real_circuit", "wst_train_lift_axis"}
+EXPECTED = {"wst_train", "wst_train_tight", "wst_unseen", "arena", "real_circuit"}
 
 
 @pytest.fixture(scope="module")
@@ -248,39 +248,3 @@ def test_lift_door_offset_moves_the_door_along_its_wall(side, offset, centre):
         parse_world({"name": "lift", "bounds": [-3, -3, 3, 3], "lifts": [lift | {"door_offset": 0.8}],
                      "scenarios": [{"name": "s", "start": {"x": -2.5, "y": 0.0, "yaw_deg": 0}, "subgoals": [[0.0, 0.0]]}]})
 
-
-def test_wst_train_lift_axis_is_wst_train_with_the_lift_door_on_the_turn_spots_axis(worlds):
-    """wst_train_lift_axis: wst_train's walls, ramps, desk and Sc.1 unchanged; the lift door moved 0.2 m
-    south (centre (13.8, 2.75)), subgoal 10 at the turn spot (14.8, 2.75) on the door's axis; the scripted
-    follower drives Sc.2 through it with turn_done_deg (and, arcing off its turn, crashes at the door
-    without it)."""
-    from wcrl.policies.path_follower import PathFollower
-
-    a, b = worlds["wst_train"], worlds["wst_train_lift_axis"]
-    moved = [w for w in a.walls if w not in b.walls] + [w for w in b.walls if w not in a.walls]
-    assert moved and all(w.start[0] == w.end[0] == 13.75 for w in moved)  # only the lift's door wall differs
-    assert a.ramps == b.ramps and a.cylinders == b.cylinders
-    assert [x for x in a.boxes if x.kind != "jamb"] == [x for x in b.boxes if x.kind != "jamb"]  # desk, platforms
-    assert a.scenario("sc1") == b.scenario("sc1")
-    jambs = [j for j in b.boxes if j.kind == "jamb"][-2:]  # the lift's, emitted after the task 7 door's
-    assert math.dist(tuple(np.mean([j.center for j in jambs], axis=0)), (13.75, 2.75)) < 1e-9  # on the wall line
-    assert b.scenario("sc2").subgoals[3] == (14.8, 2.75) and b.scenario("sc2").subgoals[:3] == a.scenario("sc2").subgoals[:3]
-    sim = WheelchairSim(b)
-    try:
-        path = [tuple(map(float, p)) for p in b.scenario("sc2").path]
-        i = path.index((11.45, 3.4))  # from subgoal 9 on: into the lift, turn, out, under the desk
-        heading = math.atan2(path[i + 1][1] - path[i][1], path[i + 1][0] - path[i][0])
-        for done, want in ((20.0, "end"), (None, "crash")):
-            r = sim.reset(Pose2D(*path[i], heading))
-            f, out = PathFollower(path[i:], turn_done_deg=done), "other"
-            for _ in range(1200):
-                r = sim.step(f.act(r["true_pose"]))
-                if r["contact"][0] or r["clearance"][0] < 0.05:
-                    out = "crash"
-                    break
-                if math.dist(r["true_pose"][:2], path[-1]) < 0.35:
-                    out = "end"
-                    break
-            assert out == want, (done, out, r["true_pose"][:3])
-    finally:
-        sim.close()

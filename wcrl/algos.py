@@ -14,7 +14,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Callable, Optional
 
-import hydra
 import torch
 from omegaconf import DictConfig
 from torch import nn
@@ -27,6 +26,7 @@ from torchrl.objectives import LossModule
 from wcrl.losses import FusedSoftUpdate
 
 from .models import _activation, sac_actor_critic
+from .safe_config import instantiate  # allowlisted _target_ only (a loaded config is data, never code)
 
 
 @dataclass
@@ -61,7 +61,7 @@ def build_sac(algo: DictConfig, env) -> AlgoParts:
     action_spec = env.full_action_spec_unbatched["action"] if hasattr(env, "full_action_spec_unbatched") else env.action_spec
     actor, qvalue = sac_actor_critic(obs_dim, action_spec, hidden=tuple(algo.model.hidden), activation=algo.model.activation,
                                      shared_features=algo.model.get("shared_features"))
-    loss_factory: Callable = hydra.utils.instantiate(algo.loss)
+    loss_factory: Callable = instantiate(algo.loss, where="algo.loss")
     loss = loss_factory(actor_network=actor, qvalue_network=qvalue, action_spec=action_spec)
     loss.make_value_estimator(gamma=algo.gamma)
     updater = FusedSoftUpdate(loss, tau=algo.tau)  # TorchRL's SoftUpdate, one fused lerp per step
@@ -111,10 +111,10 @@ def build_dqn(algo: DictConfig, env) -> AlgoParts:
     eps_init, eps_end, annealing = float(ex.eps_init), float(ex.eps_end), int(ex.annealing_steps)
     egreedy = EGreedyModule(action_spec, eps_init=eps_init, eps_end=eps_end, annealing_num_steps=max(1, annealing))
     policy = TensorDictSequential(actor, egreedy)
-    loss_factory: Callable = hydra.utils.instantiate(algo.loss)
+    loss_factory: Callable = instantiate(algo.loss, where="algo.loss")
     loss = loss_factory(value_network=actor, action_space=action_spec)
     loss.make_value_estimator(gamma=algo.gamma)
-    updater = hydra.utils.instantiate(algo.target_update)(loss)
+    updater = instantiate(algo.target_update, where="algo.target_update")(loss)
 
     def on_collect(steps: int) -> None:
         # set from the absolute step count (EGreedyModule.step(n) loops n times and would restart

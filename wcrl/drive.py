@@ -4,7 +4,7 @@
     python -m wcrl.drive world=wst_unseen drive.policy=random seed=3
 
 For every scenario (or ``drive.scenarios``), one evaluation episode from the scenario's start
-(``task.reset_mode=eval``) driven by the scripted :class:`~wcrl.policies.PathFollower` or by
+(``task.reset_mode=eval``) driven by the scripted :class:`~wcrl.drivers.PathFollower` or by
 random actions. Writes, in the Hydra run directory (``outputs/drive/<date>/``):
 
 - ``trajectories.png``: the world seen from above with each episode's trajectory and crashes;
@@ -26,7 +26,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from wcrl.config import CONFIG_PATH, register_resolvers
 from wcrl.envs import make_env
-from wcrl.policies import PathFollower, RandomDriver, front_slice
+from wcrl.drivers import PathFollower, RandomDriver, front_slice
 
 register_resolvers()
 
@@ -128,11 +128,18 @@ def drive(cfg: DictConfig, out_dir: Path) -> list[dict]:
 def main(cfg: DictConfig) -> None:
     from hydra.core.hydra_config import HydraConfig
 
-    out = Path(HydraConfig.get().runtime.output_dir) / cfg.drive.out_dir
-    (out / "config.yaml").parent.mkdir(parents=True, exist_ok=True)
-    (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
-    drive(cfg, out)
+    from .cli import one_line_errors
+    from .validation import validate
+
+    with one_line_errors():
+        validate("drive", cfg)
+        out = Path(HydraConfig.get().runtime.output_dir) / cfg.drive.out_dir
+        (out / "config.yaml").parent.mkdir(parents=True, exist_ok=True)
+        (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
+        drive(cfg, out)
 
 
 if __name__ == "__main__":
-    main()
+    from .cli import run as _run_cli
+
+    _run_cli(main)  # a bad value or override: one line and exit 2 (HYDRA_FULL_ERROR=1: the traceback)

@@ -1,6 +1,6 @@
 """Evaluate a trained policy over many episodes per scenario (Sec. 3.5.2, Tables 3.4-3.5).
 
-    python -m wcrl.evaluate checkpoint=policies/sac_wst/best.pt world=wst_unseen eval.episodes=100
+    python -m wcrl.evaluate checkpoint=policies/sac_wst/policy.pt world=wst_unseen eval.episodes=100
     python -m wcrl.evaluate checkpoint=... eval.safety=true          # RL(safe): Sec. 3.5.2, Fig. 3.10
 
 The policy is rebuilt from the configuration stored in the checkpoint (algo, sensors, robot, so
@@ -29,8 +29,9 @@ from omegaconf import DictConfig, OmegaConf
 from tensordict.nn import TensorDictSequential
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from .checkpoint import load_checkpoint
+from .checkpoint import POLICY_KEYS, load_checkpoint, load_module_state
 from .config import CONFIG_PATH, register_resolvers
+from .safe_config import config_from_text, get_builder
 
 register_resolvers()
 
@@ -38,20 +39,19 @@ SUMMARY_COLUMNS = ["world", "scenario", "policy", "episodes", "full_success", "g
                    "time_s", "steps", "reward", "mean_clearance_m"]
 
 
-def policy_config(ckpt: dict, world: DictConfig | None = None, task_overrides: dict | None = None) -> DictConfig:
+def policy_config(ckpt: dict, world: DictConfig | None = None, task_overrides: dict | None = None,
+                  source: str = "checkpoint") -> DictConfig:
     """The training config stored in a checkpoint, with the world (and task fields) replaced.
 
-    On another world than the training one (the unseen env), the training-reset weights
-    ``train_scenario_weights`` / ``train_subgoal_weights`` are dropped: they name the training world's
-    scenarios and describe how it was trained, not how it is evaluated."""
-    cfg = OmegaConf.create(ckpt["config"])
+    Any world works, by name or by ``world.file=<path>``: nothing of how a policy was trained (its
+    training worlds, ``train.worlds``) is needed to evaluate it, and the start-distribution settings of
+    older checkpoints are dropped on load (``wcrl.tasks.navigation.REMOVED_TASK_KEYS``)."""
+    cfg = config_from_text(ckpt["config"], source)  # data, never code: allowlisted _target_ / builder only
     OmegaConf.set_struct(cfg, False)
     if world is not None:
-        if OmegaConf.select(cfg, "world.name") != OmegaConf.select(world, "name"):
-            for k in ("train_scenario_weights", "train_subgoal_weights"):
-                if OmegaConf.select(cfg, f"task.task.{k}") is not None:
-                    cfg.task.task[k] = None
         cfg.world = world
+    if OmegaConf.select(cfg, "train.worlds") is not None:
+        cfg.train.worlds = None  # evaluation runs in the given world only
     for k, v in (task_overrides or {}).items():
         cfg.task.task[k] = v
     return cfg
@@ -61,12 +61,16 @@ def load_policy(checkpoint: str | Path, world: DictConfig | None = None, task_ov
     """(env, policy, cfg) for a checkpoint: the env built as in training, the policy with its weights."""
     from .train import make_train_env
 
-    ckpt = load_checkpoint(checkpoint)
-    cfg = policy_config(ckpt, world, task_overrides)
+    ckpt = load_checkpoint(checkpoint, POLICY_KEYS)
+    cfg = policy_config(ckpt, world, task_overrides, source=f"checkpoint {str(checkpoint)!r}")
+    builder = get_builder(cfg.algo.builder)
     env = make_train_env(cfg, num_envs, int(cfg.seed))
-    builder = hydra.utils.get_method(cfg.algo.builder)
-    parts = builder(cfg.algo, env)
-    parts.loss.load_state_dict(ckpt["loss"])
+    try:
+        parts = builder(cfg.algo, env)
+        load_module_state(parts.loss, ckpt["loss"], checkpoint)
+    except BaseException:
+        env.close()
+        raise
     parts.eval_policy.eval()
     return env, parts.eval_policy, cfg
 
@@ -180,8 +184,23 @@ def eval_task_overrides(e: DictConfig | None = None) -> dict:
     return {"reset_mode": "eval", "eval_start_jitter": float(e.start_jitter), "eval_yaw_jitter_deg": float(e.yaw_jitter_deg)}
 
 
+def stored_config(checkpoint: str | Path) -> DictConfig:
+    """The training config stored in ``checkpoint`` (verified, allowlist-checked), nothing built."""
+    ckpt = load_checkpoint(checkpoint, POLICY_KEYS)
+    return config_from_text(ckpt["config"], f"checkpoint {str(checkpoint)!r}")
+
+
+def refuse_shared_control(checkpoint: str | Path) -> None:
+    """``wcrl.evaluate`` runs autonomous-navigation policies; a shared-control model needs its user."""
+    mode = OmegaConf.select(stored_config(checkpoint), "task.reward.mode")
+    if mode == "shared_control":
+        raise ValueError(f"checkpoint: {str(checkpoint)!r} is a shared-control model (task.reward.mode=shared_control); "
+                         f"wcrl.evaluate runs autonomous policies: use python -m wcrl.evaluate_shared assist={checkpoint}")
+
+
 def evaluate(cfg: DictConfig, out_dir: Path) -> dict:
     e = cfg.eval
+    refuse_shared_control(cfg.checkpoint)
     overrides = eval_task_overrides(e)
     if e.max_steps:
         overrides["max_steps"] = int(e.max_steps)
@@ -194,7 +213,10 @@ def evaluate(cfg: DictConfig, out_dir: Path) -> dict:
         base = env.base_env
         key = base.range_keys[0]
         r = base.sim.robot
-        policy = TensorDictSequential(policy, SafetyFilter(base.sim.layouts[key], r.max_linear_speed, r.max_angular_speed, float(e.safety_range), key))
+        policy = SafetyFilter(base.sim.layouts[key], r.max_linear_speed, r.max_angular_speed, float(e.safety_range), key,
+                              robot=r, horizon=float(e.get("safety_horizon", 0.5)),
+                              stop_clearance=float(e.get("safety_stop_clearance", 0.08)),
+                              policy=policy, resamples=int(e.get("safety_resamples", 10)))
         name += "(safe)"
     world = env.base_env.world
     names = list(e.scenarios) if e.scenarios else [s.name for s in world.scenarios if s.train]
@@ -221,8 +243,15 @@ def evaluate(cfg: DictConfig, out_dir: Path) -> dict:
 def main(cfg: DictConfig) -> None:
     from hydra.core.hydra_config import HydraConfig
 
-    evaluate(cfg, Path(HydraConfig.get().runtime.output_dir))
+    from .cli import one_line_errors
+    from .validation import validate
+
+    with one_line_errors():
+        validate("evaluate", cfg)
+        evaluate(cfg, Path(HydraConfig.get().runtime.output_dir))
 
 
 if __name__ == "__main__":
-    main()
+    from .cli import run as _run_cli
+
+    _run_cli(main)  # a bad value or override: one line and exit 2 (HYDRA_FULL_ERROR=1: the traceback)

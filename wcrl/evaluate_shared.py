@@ -107,8 +107,12 @@ def build(cfg: DictConfig, user, num_envs: int, seed: int):
 
     from wcrl.envs.autonomous_user import resolve_checkpoint_path
 
-    ckpt = load_checkpoint(resolve_checkpoint_path(cfg.assist, "assistive-model checkpoint"))
-    pcfg = OmegaConf.create(ckpt["config"])
+    from .checkpoint import POLICY_KEYS, load_module_state
+    from .safe_config import config_from_text, get_builder
+
+    path = resolve_checkpoint_path(cfg.assist, "assistive-model checkpoint")
+    ckpt = load_checkpoint(path, POLICY_KEYS, what="assistive-model checkpoint")
+    pcfg = config_from_text(ckpt["config"], f"assistive-model checkpoint {str(path)!r}")  # data, never code
     OmegaConf.set_struct(pcfg, False)
     if OmegaConf.select(pcfg, "task.reward.mode") != "shared_control":
         raise ValueError(f"{cfg.assist}: not a shared-control model (its task is {OmegaConf.select(pcfg, 'task.reward.mode')!r})")
@@ -118,10 +122,14 @@ def build(cfg: DictConfig, user, num_envs: int, seed: int):
         pcfg.task.user_model = cfg.task.user_model
     pcfg.randomization = cfg.randomization
     _eval_task(pcfg, e)
+    builder = get_builder(pcfg.algo.builder)
     env = make_train_env(pcfg, num_envs, seed)
-    builder = hydra.utils.get_method(pcfg.algo.builder)
-    parts = builder(pcfg.algo, env)
-    parts.loss.load_state_dict(ckpt["loss"])
+    try:
+        parts = builder(pcfg.algo, env)
+        load_module_state(parts.loss, ckpt["loss"], path)
+    except BaseException:
+        env.close()
+        raise
     parts.eval_policy.eval()
     return env, parts.eval_policy, str(pcfg.algo.name)
 
@@ -283,8 +291,15 @@ def draw_trajectories(cfg: DictConfig, rows: list[dict], path: Path, title: str)
 def main(cfg: DictConfig) -> None:
     from hydra.core.hydra_config import HydraConfig
 
-    evaluate(cfg, Path(HydraConfig.get().runtime.output_dir))
+    from .cli import one_line_errors
+    from .validation import validate
+
+    with one_line_errors():
+        validate("evaluate_shared", cfg)
+        evaluate(cfg, Path(HydraConfig.get().runtime.output_dir))
 
 
 if __name__ == "__main__":
-    main()
+    from .cli import run as _run_cli
+
+    _run_cli(main)  # a bad value or override: one line and exit 2 (HYDRA_FULL_ERROR=1: the traceback)

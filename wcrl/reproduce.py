@@ -1,4 +1,4 @@
-"""Thesis reference numbers (THESIS_NOTES 3) and the tables of Chapter 3 built from evaluations.
+"""Thesis reference numbers (docs/thesis_notes.md §3) and the tables of Chapter 3 built from evaluations.
 
 Used by ``scripts/table3_4.py`` and ``scripts/table3_5.py``; every wcrl number in a generated
 table comes from :func:`wcrl.evaluate.evaluate` runs made by those scripts.

@@ -1,4 +1,4 @@
-"""Thesis reference numbers of Chapter 4 (THESIS_NOTES 5) and the shared-control table builders.
+"""Thesis reference numbers of Chapter 4 (docs/thesis_notes.md §5) and the shared-control table builders.
 
 Used by ``scripts/table4.py`` and ``scripts/fig4_3.py``. A *cell* is the summary of one
 :func:`wcrl.evaluate_shared.evaluate_user` run (one assistive variant, one simulated user);

@@ -56,8 +56,15 @@ def showcase(cfg: DictConfig, out_dir: Path) -> list[dict]:
 def main(cfg: DictConfig) -> None:
     from hydra.core.hydra_config import HydraConfig
 
-    showcase(cfg, Path(HydraConfig.get().runtime.output_dir))
+    from .cli import one_line_errors
+    from .validation import validate
+
+    with one_line_errors():
+        validate("showcase", cfg)
+        showcase(cfg, Path(HydraConfig.get().runtime.output_dir))
 
 
 if __name__ == "__main__":
-    main()
+    from .cli import run as _run_cli
+
+    _run_cli(main)  # a bad value or override: one line and exit 2 (HYDRA_FULL_ERROR=1: the traceback)

@@ -37,24 +37,28 @@ from torchrl.envs import Compose, RewardSum, StepCounter
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from .algos import AlgoParts, param_groups
-from .checkpoint import CheckpointError, load_checkpoint, replace_dir_atomic, rng_state, save_atomic, set_rng_state
+from .checkpoint import (FORMAT as CHECKPOINT_FORMAT, CheckpointError, clean_temp_files, load_buffer, load_checkpoint,
+                         load_module_state, remove_stale_buffers, rng_state, save_buffer, save_checkpoint, set_rng_state)
 from .config import CONFIG_PATH, register_resolvers
+from .safe_config import get_builder, get_class as safe_get_class, instantiate as safe_instantiate
 
 register_resolvers()
 
-FORMAT = 1
+FORMAT = CHECKPOINT_FORMAT  # sealed checkpoints (wcrl.checkpoint: SHA-256 of the payload)
 
 
-def make_train_env(cfg: DictConfig, num_envs: int | None, seed: int):
+def make_train_env(cfg: DictConfig, num_envs: int | None, seed: int, worlds=None):
     """The env of :func:`wcrl.envs.make_env` with episode statistics, then the algo's env transforms:
     ``algo.env_transforms`` is a list of Hydra ``_target_`` configs (e.g. DQN's
     ``wcrl.envs.DiscreteActions``, the agreeability reward), instantiated afresh for each env;
     missing or null is empty. Episode statistics (``episode_reward``, ``step_count``) come last."""
     from wcrl.envs import make_env
 
-    env = make_env(cfg, seed=seed, num_envs=num_envs)
-    for t_cfg in OmegaConf.select(cfg, "algo.env_transforms", default=None) or []:
-        env.append_transform(hydra.utils.instantiate(t_cfg))
+    if isinstance(worlds, DictConfig):
+        worlds = OmegaConf.to_container(worlds, resolve=True)
+    env = make_env(cfg, seed=seed, num_envs=num_envs, worlds=worlds)
+    for i, t_cfg in enumerate(OmegaConf.select(cfg, "algo.env_transforms", default=None) or []):
+        env.append_transform(safe_instantiate(t_cfg, where=f"algo.env_transforms[{i}]"))  # allowlisted targets only
     # after the algo's transforms, so episode returns include reward terms they add (agreeability)
     env.append_transform(Compose(RewardSum(in_keys=["reward"], out_keys=["episode_reward"]), StepCounter()))
     return env
@@ -99,18 +103,21 @@ def evaluate_policy(env, policy, episodes: int, seed: int, scenarios: list[str] 
     return out
 
 
-def best_metric_names(spec, scenarios: list[str] | None, episodes: int | None = None) -> list[str]:
+def best_metric_names(spec, scenarios: list[str] | None, episodes: int | None = None, extra_worlds: list[str] | None = None) -> list[str]:
     """``train.best_metric`` as a list of :func:`evaluate_policy` keys, compared in order (ties on the
     first go to the next): ``return`` (default, Sec. 3.5.1), ``success``, and with
-    ``train.eval_scenarios`` ``success_<scenario>`` / ``goals_<scenario>``."""
+    ``train.eval_scenarios`` ``success_<scenario>`` / ``goals_<scenario>``; with ``train.worlds``,
+    ``<world>/return|success|crash`` of the other training worlds' evaluations and ``success_worlds``
+    (the mean success over the main evaluation and those)."""
     names = [spec] if isinstance(spec, str) else list(spec or [])
     allowed = ["return", "success"] + [f"{k}_{n}" for n in (scenarios or []) for k in ("success", "goals")]
+    allowed += ["success_worlds"] + [f"{w}/{k}" for w in (extra_worlds or []) for k in ("return", "success", "crash")]
     if not names or any(not isinstance(n, str) or n not in allowed for n in names):
         raise ValueError(f"train.best_metric must be one of {allowed} or a list of them, got {spec!r}"
                          + ("" if scenarios else " (success_<scenario> / goals_<scenario> need train.eval_scenarios)"))
     if scenarios and episodes is not None:  # per-scenario names are <success|goals>_<scenario>
         run = set(scenarios[:episodes])
-        unseen = [n for n in names if "_" in n and n.split("_", 1)[1] not in run]
+        unseen = [n for n in names if "_" in n and "/" not in n and n != "success_worlds" and n.split("_", 1)[1] not in run]
         if unseen:
             raise ValueError(f"train.best_metric {unseen}: train.eval_episodes={episodes} never runs that scenario "
                              f"(episode i runs train.eval_scenarios[i % {len(scenarios)}])")
@@ -134,12 +141,28 @@ def eval_env_config(cfg: DictConfig) -> DictConfig:
     return out
 
 
+def world_eval_config(cfg: DictConfig, world: str) -> DictConfig:
+    """The in-training evaluation config for ``world``, one of ``train.worlds`` other than
+    ``cfg.world``: its training resets (a generated building's episodes for ``procedural``)."""
+    out = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
+    if world == "procedural":
+        from wcrl.envs.factory import _generator_config
+
+        out.world = {"name": "procedural", "file": None, "max_steps": None, "generator": _generator_config(cfg).to_dict()}
+    else:
+        out.world = {"name": world, "file": None, "max_steps": None}
+    out.task.task.reset_mode = "train"
+    out.task.task.train_scenario_weights = None
+    out.task.task.train_subgoal_weights = None
+    return out
+
+
 def make_logger(cfg: DictConfig, log_dir: Path):
     """The TorchRL logger of ``cfg.logger`` (csv, wandb offline, tensorboard) writing under ``log_dir``."""
     import inspect
 
     try:
-        target = hydra.utils.get_class(cfg.logger._target_)
+        target = safe_get_class(cfg.logger._target_, "logger._target_")
         if "Tensorboard" in cfg.logger._target_:
             import tensorboard  # noqa: F401  (TorchRL imports it lazily; fail early with a clear message)
     except ImportError as exc:
@@ -147,24 +170,12 @@ def make_logger(cfg: DictConfig, log_dir: Path):
                           "(pip install 'wcrl[tensorboard]' for TensorBoard)") from exc
     params = inspect.signature(target.__init__).parameters
     key = "log_dir" if "log_dir" in params else "save_dir"
-    return hydra.utils.instantiate(cfg.logger, exp_name=f"{cfg.algo.name}_seed{cfg.seed}", **{key: str(log_dir)})
+    return safe_instantiate(cfg.logger, where="logger", exp_name=f"{cfg.algo.name}_seed{cfg.seed}", **{key: str(log_dir)})
 
 
 # torch.set_float32_matmul_precision: highest = fp32 matmuls (PyTorch's default); medium lets the CPU
 # (oneDNN on AMX / AVX-512 BF16) or GPU multiply in bf16 with fp32 accumulation (scripts/bench_sac.py)
 MATMUL_PRECISIONS = ("highest", "high", "medium")
-
-
-def demo_bc_loss(loss, demo) -> torch.Tensor:
-    """Behaviour cloning on demonstration samples (``train.demos.bc_weight``; as DDPGfD / TD3+BC add to the
-    actor loss): mean over the samples of || mu(s) - a_demo ||^2, with mu the actor's deterministic action
-    (TanhNormal: tanh of the location), through the loss's own actor parameters (the gradient reaches the
-    ``actor_network_params`` group only)."""
-    actor = loss.actor_network
-    obs = demo.select(*actor.in_keys).clone(False)
-    with loss.actor_network_params.to_module(actor), set_exploration_type(ExplorationType.DETERMINISTIC):
-        out = actor(obs)
-    return ((out["action"] - demo["action"]) ** 2).sum(-1).mean()
 
 
 def _is_loss(key: str) -> bool:
@@ -189,12 +200,18 @@ class Trainer:
         random.seed(seed)
         eval_cfg = eval_env_config(cfg)  # checks train.eval_scenarios before any env exists
         self.eval_scenarios = list(t.get("eval_scenarios") or []) or None
-        self.best_metric = best_metric_names(t.get("best_metric", "return"), self.eval_scenarios, int(t.eval_episodes))
+        mix = OmegaConf.select(cfg, "train.worlds", default=None)
+        self.worlds = OmegaConf.to_container(mix, resolve=True) if isinstance(mix, DictConfig) else mix
+        self.extra_worlds = [w for w in (self.worlds or {}) if w != cfg.world.name]
+        self.best_metric = best_metric_names(t.get("best_metric", "return"), self.eval_scenarios, int(t.eval_episodes),
+                                             self.extra_worlds)
         self.keep_every = int(t.get("keep_every") or 0)
         if self.keep_every < 0:
             raise ValueError(f"train.keep_every must be a positive number of env steps or null, got {self.keep_every}")
-        self.env = make_train_env(cfg, int(t.num_envs), seed)
+        self.env = make_train_env(cfg, int(t.num_envs), seed, worlds=self.worlds)
         self.eval_env = make_train_env(eval_cfg, None, seed + 10_000)
+        # the other training worlds of train.worlds, evaluated on their own training resets
+        self.extra_eval_envs = {w: make_train_env(world_eval_config(cfg, w), None, seed + 10_000) for w in self.extra_worlds}
         if self.eval_scenarios:
             world = self.eval_env.base_env.world
             if world.procedural is not None:
@@ -206,7 +223,11 @@ class Trainer:
                 except KeyError as exc:
                     self.close()
                     raise ValueError(f"train.eval_scenarios: {exc.args[0]}") from None
-        builder = hydra.utils.get_method(cfg.algo.builder)
+        try:
+            builder = get_builder(cfg.algo.builder)  # a registered name, never an arbitrary import
+        except ValueError:
+            self.close()
+            raise
         self.parts: AlgoParts = builder(cfg.algo, self.env)
         self.loss = self.parts.loss
         lr = cfg.algo.lr
@@ -214,14 +235,7 @@ class Trainer:
             name: torch.optim.Adam(params, lr=float(lr[name] if isinstance(lr, DictConfig) else lr), fused=bool(t.get("fused_optimizer", False)))
             for name, params in param_groups(self.loss).items()
         }
-        self.demo_buffer, self.demo_stats = self._make_demo_buffer(seed)
-        self.demo_bc_weight = float(OmegaConf.select(cfg, "train.demos.bc_weight", default=0.0) or 0.0)
-        if self.demo_bc_weight and (self.demo_buffer is None or not hasattr(self.loss, "actor_network_params")):
-            self.close()
-            raise ValueError("train.demos.bc_weight needs train.demos.episodes > 0 and a loss with an actor "
-                             f"(actor_network_params), got algo={cfg.algo.name} with {int(t.demos.episodes)} episodes")
-        n_demo = self.demo_buffer.batch_size if self.demo_buffer is not None else 0
-        self.buffer = ReplayBuffer(storage=LazyTensorStorage(int(t.buffer_size)), batch_size=int(t.batch_size) - n_demo)
+        self.buffer = ReplayBuffer(storage=LazyTensorStorage(int(t.buffer_size)), batch_size=int(t.batch_size))
         self.step = 0
         self.updates = 0
         self.best = -math.inf  # the eval return of best.pt
@@ -230,31 +244,6 @@ class Trainer:
         self.ckpt_dir = self.run_dir / "checkpoints"
         self._maybe_resume()
         self.logger = make_logger(cfg, self.run_dir / "logs")
-
-    def _make_demo_buffer(self, seed: int):
-        """``train.demos`` (wcrl.demos): the follower's transitions in a buffer of their own, of which every
-        update draws ``round(batch_fraction * batch_size)``; (None, None) when off."""
-        d = OmegaConf.select(self.cfg, "train.demos", default=None)
-        if d is None or not int(d.get("episodes") or 0):
-            return None, None
-        frac = float(d.batch_fraction)
-        n_demo = int(round(frac * int(self.cfg.train.batch_size)))
-        if not 0 < n_demo < int(self.cfg.train.batch_size):
-            self.close()
-            raise ValueError(f"train.demos.batch_fraction={frac} leaves no room for demonstrations or for the run's own "
-                             f"transitions in a batch of {self.cfg.train.batch_size}")
-        from .demos import DEMO_SEED_OFFSET, collect_demos
-
-        try:
-            data, stats = collect_demos(self.cfg, self.loss.in_keys, seed + DEMO_SEED_OFFSET)
-        except Exception:
-            self.close()
-            raise
-        buf = ReplayBuffer(storage=LazyTensorStorage(data.numel()), batch_size=n_demo)
-        buf.extend(data)
-        print(f"train.demos: {stats['kept']} of {stats['episodes']} follower episodes kept, "
-              f"{stats['transitions']} transitions, {n_demo} of every {self.cfg.train.batch_size} sampled")
-        return buf, stats
 
     # ------------------------------------------------------------------ checkpoints
     def state(self) -> dict:
@@ -276,19 +265,25 @@ class Trainer:
             "config": OmegaConf.to_yaml(self.cfg),
         }
 
-    def load_state(self, ckpt: dict) -> None:
+    RESUME_KEYS = ("step", "updates", "best", "loss", "optimizers", "rng", "env_rng", "history", "algo")
+
+    def load_state(self, ckpt: dict, path: str | Path = "<checkpoint>") -> None:
         if ckpt.get("format") != FORMAT:
             raise CheckpointError(f"checkpoint format {ckpt.get('format')} is not {FORMAT}")
+        from .checkpoint import require
+
+        require(ckpt, path, self.RESUME_KEYS)
         if ckpt.get("algo") != self.cfg.algo.name:
             raise CheckpointError(f"checkpoint is for algo {ckpt.get('algo')!r}, this run is {self.cfg.algo.name!r}")
-        try:
-            self.loss.load_state_dict(ckpt["loss"])
-        except RuntimeError as exc:  # shapes or names that do not fit this run's networks
-            raise CheckpointError(f"checkpoint does not fit this run's {self.cfg.algo.name} networks (model config changed?): {exc}") from exc
-        if set(ckpt["optimizers"]) != set(self.optimizers):
-            raise CheckpointError(f"checkpoint optimizers {sorted(ckpt['optimizers'])} do not match {sorted(self.optimizers)}")
+        load_module_state(self.loss, ckpt["loss"], path)  # names and shapes checked: a CheckpointError naming them
+        if not isinstance(ckpt["optimizers"], dict) or set(ckpt["optimizers"]) != set(self.optimizers):
+            raise CheckpointError(f"checkpoint optimizers {sorted(ckpt['optimizers']) if isinstance(ckpt['optimizers'], dict) else ckpt['optimizers']!r} "
+                                  f"do not match {sorted(self.optimizers)}")
         for k, o in self.optimizers.items():
-            o.load_state_dict(ckpt["optimizers"][k])
+            try:
+                o.load_state_dict(ckpt["optimizers"][k])
+            except (ValueError, KeyError, TypeError, RuntimeError) as exc:
+                raise CheckpointError(f"checkpoint optimizer {k!r} does not fit this run: {' '.join(str(exc).split())}") from None
         self.step, self.updates, self.best = int(ckpt["step"]), int(ckpt["updates"]), float(ckpt["best"])
         saved_metric = list(ckpt.get("best_metric", ["return"]))
         if saved_metric == list(self.best_metric):
@@ -307,13 +302,22 @@ class Trainer:
             t.generator.set_state(st)  # the simulated user's draws continue where they stopped
 
     def save(self, name: str = "last.pt", state: dict | None = None) -> None:
-        save_atomic(self.state() if state is None else state, self.ckpt_dir / name)
+        state = self.state() if state is None else dict(state)
+        ref = None
         if name == "last.pt" and self.cfg.train.save_buffer and len(self.buffer):
-            tmp = self.ckpt_dir / "buffer.tmp"
-            self.buffer.dumps(tmp)
-            replace_dir_atomic(tmp, self.ckpt_dir / "buffer")
+            # the buffer first (a sealed tensor file, no pickle), then last.pt naming it, then the older
+            # buffers: a kill at any point leaves last.pt with the buffer that was saved with it
+            ref = save_buffer(self.buffer, self.ckpt_dir, self.step)
+        if name == "last.pt":
+            state["buffer"] = ref
+        save_checkpoint(state, self.ckpt_dir / name)
+        if name == "last.pt" and ref is not None:
+            remove_stale_buffers(self.ckpt_dir, ref["file"])
 
     def _maybe_resume(self) -> None:
+        removed = clean_temp_files(self.ckpt_dir)  # what a kill during a save left behind
+        if removed:
+            print(f"removed {len(removed)} orphan temporary file(s) from {self.ckpt_dir}: {sorted(p.name for p in removed)}")
         spec = self.cfg.train.resume
         if not spec:
             return
@@ -321,26 +325,21 @@ class Trainer:
         if spec == "auto" and not path.exists():
             return
         try:
-            self.load_state(load_checkpoint(path))
+            ckpt = load_checkpoint(path)
+            self.load_state(ckpt, path)
+            note = load_buffer(self.buffer, ckpt, path) if self.cfg.train.save_buffer else None
         except CheckpointError as exc:
             self.close()
-            raise CheckpointError(f"{path}: {exc}") from exc
-        buf = path.parent / "buffer"
-        if self.cfg.train.save_buffer and buf.exists():
-            self.buffer.loads(buf)
+            raise CheckpointError(str(exc) if str(path) in str(exc) else f"{path}: {exc}") from None
+        if note:
+            print(note)
         print(f"resumed from {path} at step {self.step} ({self.updates} updates, buffer {len(self.buffer)})")
 
     # ------------------------------------------------------------------ training
     def _update(self) -> dict[str, float]:
         batch = self.buffer.sample()
-        if self.demo_buffer is not None:
-            demo = self.demo_buffer.sample()
-            batch = torch.cat([batch, demo])
         losses = self.loss(batch)
         total = sum(v for k, v in losses.items() if _is_loss(k))
-        if self.demo_bc_weight:
-            losses["loss_bc"] = bc = self.demo_bc_weight * demo_bc_loss(self.loss, demo)
-            total = total + bc
         for o in self.optimizers.values():
             o.zero_grad(set_to_none=True)
         total.backward()
@@ -400,6 +399,12 @@ class Trainer:
             if self.step >= next_eval or self.step >= total:
                 ev = evaluate_policy(self.eval_env, self.parts.eval_policy, int(t.eval_episodes), int(self.cfg.seed) + 10_000,
                                      self.eval_scenarios)
+                successes = [ev["success"]]
+                for w, env in self.extra_eval_envs.items():
+                    ev_w = evaluate_policy(env, self.parts.eval_policy, int(t.eval_episodes), int(self.cfg.seed) + 10_000)
+                    ev.update({f"{w}/{k}": v for k, v in ev_w.items()})
+                    successes.append(ev_w["success"])
+                ev["success_worlds"] = float(np.mean(successes))
                 self.history["eval"].append([self.step, ev["return"], ev["success"], ev["crash"]])
                 for k, v in ev.items():
                     self.logger.log_scalar(f"eval/{k}", v, step=self.step)
@@ -442,8 +447,10 @@ class Trainer:
                      f"{self.cfg.algo.name} on {self.cfg.world.name} (seed {self.cfg.seed})", int(self.cfg.train.eval_episodes))
 
     def close(self) -> None:
-        self.env.close()
-        self.eval_env.close()
+        for env in [getattr(self, "env", None), getattr(self, "eval_env", None),
+                    *getattr(self, "extra_eval_envs", {}).values()]:
+            if env is not None:
+                env.close()
 
 
 def plot_history(history: dict, path: Path, title: str, eval_episodes: int = 5) -> None:
@@ -473,6 +480,9 @@ def plot_history(history: dict, path: Path, title: str, eval_episodes: int = 5) 
 
 
 def train(cfg: DictConfig, run_dir: Path) -> dict:
+    from .validation import validate
+
+    validate("train", cfg)  # every setting checked before anything is built (one-line ConfigError)
     run_dir.mkdir(parents=True, exist_ok=True)
     trainer = Trainer(cfg, run_dir)
     try:
@@ -487,9 +497,14 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
 def main(cfg: DictConfig) -> float:
     from hydra.core.hydra_config import HydraConfig
 
-    out = train(cfg, Path(HydraConfig.get().runtime.output_dir))
+    from .cli import one_line_errors
+
+    with one_line_errors():  # a bad setting: one "error: <key>: ..." line, exit 2
+        out = train(cfg, Path(HydraConfig.get().runtime.output_dir))
     return out["best_score"][0]  # the sweepers' objective: train.best_metric's first entry
 
 
 if __name__ == "__main__":
-    main()
+    from .cli import run as _run_cli
+
+    _run_cli(main)  # a bad value or override: one line and exit 2 (HYDRA_FULL_ERROR=1: the traceback)

@@ -8,29 +8,21 @@ task:
   stuck_steps: 100
   stuck_distance: 0.05
   stuck_yaw: 0.1
+  stuck_terminates: true       # stuck (no motion for stuck_steps) ends the episode with reward.stuck_reward
   max_steps: null
   pose_source: odometry
   start_lateral_jitter: 0.15
   start_yaw_jitter_deg: 30.0
   start_goal_clearance: 1.0
-  start_before_previous: 0.0     # m: starts for subgoal k may lie this far before subgoal k-1 (inside its goal circle)
   arena_clearance: 0.9
   eval_start_jitter: 0.0
   eval_yaw_jitter_deg: 0.0
-  train_scenario_weights: null   # {scenario: weight} for training resets; null: uniform
-  train_subgoal_weights: null    # {scenario: [weight per subgoal]}: which subgoal a training start precedes; null: uniform
-  train_scenario_start_p: 0.0    # probability that a training episode starts at its scenario's start (as evaluation does)
-  handover_start_p: 0.0          # probability that a start for subgoal k > 0 is a pooled pose where this env reached k-1
-  handover_pool_size: 256        # hand-over poses kept per scenario and subgoal (in memory)
-  turn_start_p: 0.0              # probability that a start is mid-turn at a turn in place of the path (heading along the turn)
-  turn_start_min_deg: 100.0      # what counts as a turn in place: the path turns this much within 0.25 m
-  turn_start_jitter: 0.05        # m: turn starts move by up to this (x and y)
 reward:
   mode: autonomous
   l_d: 5.0
-  l_s: 1.0
-  l_g: 1.0
-  alpha: -0.25
+  l_s: 0.25                    # danger-zone weight (not given in the thesis): 1.0 made a perfect Sc.2 score -551,
+  l_g: 1.0                     #   below a crash at its start; 0.25 with alpha -0.05 gives Sc.1 +510 / Sc.2 +188
+  alpha: -0.05                 #   (thesis Table 3.5: 503.4 / 297.9); docs/decisions.md "Reward constants"
   d_min: 0.1
   d_min_window: 20
   beta1: -0.25
@@ -39,3 +31,4 @@ reward:
   goal_reward: 100.0
   time_penalty: -0.1
   crash_reward: -100.0
+  stuck_reward: -50.0          # the step that ends an episode as stuck (standing still is no cheap exit)

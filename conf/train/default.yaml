@@ -9,6 +9,8 @@ batch_size: 256
 min_buffer_size: null    # updates wait until the buffer holds this many transitions (null: batch_size);
                          # set it when resuming without the saved buffer (collect with the resumed policy first)
 buffer_size: 1000000
+worlds: null             # {world: weight}: each chair draws its world from this mix every 20 episodes, e.g.
+                         # {procedural: 0.7, wst_train: 0.3} (+experiment=generalist); null: the world group's only
 grad_clip: null
 eval_every: 25000
 eval_episodes: 5
@@ -22,12 +24,6 @@ checkpoint_every: 25000
 keep_every: null         # also keep checkpoints/step_<N>.pt every this many env steps (never overwritten: pick a
                          # policy afterwards on whole scenarios); null: only last.pt and best.pt
 save_buffer: false       # also checkpoint the replay buffer (large: ~200 B per transition)
-demos:                   # scripted demonstrations (wcrl/demos.py; not the thesis's method): off by default
-  episodes: 0            # path-follower episodes of the training resets kept in a second buffer (0: off)
-  batch_fraction: 0.25   # share of every update's batch drawn from them (RLPD's symmetric sampling: 0.5)
-  bc_weight: 0.0         # > 0: add this times || mu(s) - a_demo ||^2 on those samples to the actor's loss
-  task: null             # task overrides for their resets, e.g. {train_scenario_weights: {sc2: 1}}
-  follower: null         # wcrl.policies.PathFollower options (lookahead, cruise, turn_done_deg, ...)
 resume: auto             # auto: continue from checkpoints/last.pt of the run dir; or a path; or null
 torch_threads: 1
 matmul_precision: highest  # torch.set_float32_matmul_precision: highest (fp32) | high | medium (bf16 matmuls on

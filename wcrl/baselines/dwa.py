@@ -68,7 +68,7 @@ AMCL gives. Obstacles come from the map only (the static world), not from the so
    (the env's action). With no admissible velocity the chair brakes along its current arc
    (both velocities scaled down together, so the arc the admissibility test checked is kept).
 
-:class:`DWAPlanner` is the driver: same interface as :class:`~wcrl.policies.PathFollower`
+:class:`DWAPlanner` is the driver: same interface as :class:`~wcrl.drivers.PathFollower`
 (``reset()``, ``act(pose, front_ranges=None) -> action``), plus the keyword arguments ``velocity``
 (odometry) and ``subgoal_index`` (from the env). It plans A* from the current pose to the current
 subgoal on the map inflated by ``plan_inflation`` (default: half the chair's width plus the

@@ -173,11 +173,18 @@ def run(cfg: DictConfig, out_dir: Path) -> dict:
 def main(cfg: DictConfig) -> None:
     from hydra.core.hydra_config import HydraConfig
 
-    out = Path(HydraConfig.get().runtime.output_dir) / cfg.planner.out_dir
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
-    run(cfg, out)
+    from ..cli import one_line_errors
+    from ..validation import validate
+
+    with one_line_errors():
+        validate("planner", cfg)
+        out = Path(HydraConfig.get().runtime.output_dir) / cfg.planner.out_dir
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
+        run(cfg, out)
 
 
 if __name__ == "__main__":
-    main()
+    from ..cli import run as _run_cli
+
+    _run_cli(main)  # a bad value or override: one line and exit 2 (HYDRA_FULL_ERROR=1: the traceback)

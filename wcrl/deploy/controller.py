@@ -10,11 +10,16 @@ subscriptions and its ``cmd_vel`` publisher, in plain Python, so it is tested wi
     step(now) -> (v [m/s], w [rad/s], reason)
 
 ``step`` returns the zero command, with the reason, whenever any of these holds (checked in this
-order): the e-stop is latched; a sensor or message is faulty (NaN, negative or out-of-range range,
-NaN or malformed odometry / user input: the fault clears with the next valid message of that input);
-an input was never received or is older than ``stale_after_s`` (the watchdog, default two control
-periods); the policy's action is not finite; the Sec. 3.5.2 safety filter (optional) stops the
-command. Otherwise the command is the assistive policy's action (``assist=True``) or the user's own
+order): ``now`` is not a finite number; the e-stop is latched; a sensor or message is faulty (NaN,
+negative or out-of-range range, NaN or malformed odometry / user input, a user command or Joy axis
+outside [-1, 1] in every mode, a non-finite stamp: the fault clears with the next valid message of
+that input); an input was never received, is older than ``stale_after_s`` (the watchdog, default two
+control periods) or stamped more than ``future_tolerance_s`` after ``now`` (a far-future stamp, or a
+clock behind the stamps, can never make an input count as fresh); the policy's action is not finite;
+the Sec. 3.5.2 safety filter (optional) stops the command. Every setting is checked when the config is
+made (:class:`ControllerConfig`: finite, positive, windows and ranges sane) and the limits against the
+robot's when the controller is made (``max_linear_speed`` / ``max_reverse_speed`` <= v_max,
+``max_angular_speed`` <= w_max). Otherwise the command is the assistive policy's action (``assist=True``) or the user's own
 command (``assist=False``, the no-assistance condition of a trial), scaled by the robot's maximum
 speeds as in training, and always clipped to the configured limits. ``reason`` is ``"ok"`` for a
 normal command.
@@ -72,10 +77,14 @@ class MedianFilter:
 
 @dataclass
 class ControllerConfig:
-    """The controller's settings (``conf/deploy/*.yaml``: ``limits``, ``watchdog``, ``sonar``, ``joy``, ``safety``)."""
+    """The controller's settings (``conf/deploy/*.yaml``: ``limits``, ``watchdog``, ``sonar``, ``joy``, ``safety``).
+
+    Validated when made (:meth:`validate`): a NaN / inf / negative / zero value that would switch the
+    watchdog or a limit off raises ``ValueError`` naming the setting."""
 
     control_period_s: float = 0.05
     stale_after_s: float | None = None  # None: 2 control periods
+    future_tolerance_s: float = 0.05  # a stamp this far after `now` is still accepted (clock jitter); beyond: fault
     median_window: int = 3
     n_sonars: int = 11
     sonar_min_range: float = 0.0  # readings below it (finite, >= 0) are clamped to it: a very close echo
@@ -83,12 +92,50 @@ class ControllerConfig:
     sonar_range_tolerance: float = 0.05  # readings in (max, max + tol] are clamped to max; beyond: fault
     inf_is_max_range: bool = True  # REP 117: +inf = no echo in range -> max_range
     max_linear_speed: float = 0.67  # m/s forward
-    max_reverse_speed: float = 0.3  # m/s backward (positive number)
+    max_reverse_speed: float = 0.3  # m/s backward (a number >= 0)
     max_angular_speed: float = 1.3  # rad/s
     max_user_command_norm: float = 1.0  # |user command| components above this (plus 1e-3) are malformed
     safety: bool = False
     safety_range: float = 0.25
     assist: bool = True
+
+    def __post_init__(self):
+        self.validate()
+
+    def validate(self) -> None:
+        """``ValueError("controller.<name>: <what is allowed>, got <value>")`` for the first bad setting."""
+        def bad(name: str, allowed: str):
+            raise ValueError(f"controller.{name}: must be {allowed}, got {getattr(self, name)!r}")
+
+        def num(name: str, lo: float, hi: float, lo_open: bool = True, optional: bool = False) -> None:
+            v = getattr(self, name)
+            if v is None and optional:
+                return
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+            ok = ok and (v > lo if lo_open else v >= lo) and v <= hi
+            if not ok:
+                bad(name, f"a finite number in {'(' if lo_open else '['}{lo:g}, {hi:g}]" + (" or null" if optional else ""))
+
+        num("control_period_s", 0.0, 10.0)
+        num("stale_after_s", 0.0, 60.0, optional=True)
+        num("future_tolerance_s", 0.0, 1.0, lo_open=False)
+        for name, lo, hi in (("median_window", 1, 15), ("n_sonars", 1, 64)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+                bad(name, f"an integer in [{lo}, {hi}]")
+        num("sonar_min_range", 0.0, 100.0, lo_open=False)
+        num("sonar_max_range", 0.0, 100.0)
+        if self.sonar_max_range <= self.sonar_min_range:
+            bad("sonar_max_range", f"greater than sonar_min_range={self.sonar_min_range}")
+        num("sonar_range_tolerance", 0.0, 10.0, lo_open=False)
+        num("max_linear_speed", 0.0, 10.0)
+        num("max_reverse_speed", 0.0, 10.0, lo_open=False)
+        num("max_angular_speed", 0.0, 20.0)
+        num("max_user_command_norm", 0.0, 1.0)
+        num("safety_range", 0.0, 10.0)
+        for name in ("inf_is_max_range", "safety", "assist"):
+            if not isinstance(getattr(self, name), bool):
+                bad(name, "true or false")
 
     @property
     def stale_s(self) -> float:
@@ -101,6 +148,15 @@ class ControllerConfig:
         if unknown:
             raise ValueError(f"unknown controller setting(s) {unknown}; known: {sorted(names)}")
         return cls(**dict(d))
+
+
+def _bad_stamp(stamp, name: str) -> str | None:
+    """The fault of a message stamp that is not a finite number (a NaN / inf stamp is never fresh)."""
+    try:
+        t = float(stamp)
+    except (TypeError, ValueError):
+        return f"malformed {name} stamp {stamp!r}"
+    return None if math.isfinite(t) else f"non-finite {name} stamp {t!r}"
 
 
 class _Input:
@@ -133,8 +189,16 @@ class DeploymentController:
         from wcrl.envs.transforms import ObservationAssembler
 
         self.cfg = cfg or ControllerConfig()
+        self.cfg.validate()  # also after a caller changed a field
         self.policy = policy
         self.v_max, self.w_max = float(v_max), float(w_max)
+        if not (math.isfinite(self.v_max) and self.v_max > 0 and math.isfinite(self.w_max) and self.w_max > 0):
+            raise ValueError(f"the robot's v_max / w_max must be finite and > 0, got {v_max!r}, {w_max!r}")
+        c = self.cfg
+        for name, limit, robot in (("max_linear_speed", c.max_linear_speed, self.v_max), ("max_reverse_speed", c.max_reverse_speed, self.v_max),
+                                   ("max_angular_speed", c.max_angular_speed, self.w_max)):
+            if limit > robot + 1e-9:
+                raise ValueError(f"controller.{name}: must be at most the robot's {robot:g} (the policy's action scaling), got {limit!r}")
         mounts = np.asarray(layout.mounts, dtype=np.float64).reshape(-1, 3)
         if len(mounts) != self.cfg.n_sonars:
             raise ValueError(f"the sonar layout has {len(mounts)} sensors, the deployment config n_sonars={self.cfg.n_sonars}")
@@ -195,6 +259,8 @@ class DeploymentController:
             s.fault = f"out-of-range sonar[{i}] reading {r:.3f} m > {c.sonar_max_range:.2f} m"
         else:
             s.fault = None
+        if s.fault is None:
+            s.fault = _bad_stamp(stamp, f"sonar[{i}]")
         if s.fault is not None:
             return s.fault
         self.filter.add(int(i), min(max(r, c.sonar_min_range), c.sonar_max_range))
@@ -215,7 +281,9 @@ class DeploymentController:
         if not all(math.isfinite(x) for x in vals):
             o.fault = "NaN/inf in odometry"
             return o.fault
-        o.fault = None
+        o.fault = _bad_stamp(stamp, "odometry")
+        if o.fault is not None:
+            return o.fault
         self.velocity = np.array(vals[:2], dtype=np.float32)
         if pose is not None:
             self.pose = np.array(vals[2:], dtype=np.float32)
@@ -236,7 +304,9 @@ class DeploymentController:
         if max(abs(a[0]), abs(a[1])) > self.cfg.max_user_command_norm + 1e-3:
             u.fault = f"user command {a} outside [-{self.cfg.max_user_command_norm}, {self.cfg.max_user_command_norm}]"
             return u.fault
-        u.fault = None
+        u.fault = _bad_stamp(stamp, "user input")
+        if u.fault is not None:
+            return u.fault
         self.user_action = np.clip(np.array(a, dtype=np.float32), -1.0, 1.0)
         u.stamp = float(stamp)
         return None
@@ -262,6 +332,9 @@ class DeploymentController:
             return self.user.fault
         if not (math.isfinite(ax_v) and math.isfinite(ax_w)):
             self.user.fault = "NaN/inf in the Joy axes"
+            return self.user.fault
+        if max(abs(ax_v), abs(ax_w)) > 1.0 + 1e-3:  # sensor_msgs/Joy axes are in [-1, 1]: never clipped to full speed
+            self.user.fault = f"Joy axes {[ax_v, ax_w]} outside [-1, 1]"
             return self.user.fault
         v, w = ax_v * scale_linear, ax_w * scale_angular
         v = 0.0 if abs(v) < deadzone else v
@@ -302,7 +375,7 @@ class DeploymentController:
         return obs
 
     def _check_inputs(self, now: float) -> str | None:
-        stale = self.cfg.stale_s
+        stale, ahead = self.cfg.stale_s, self.cfg.future_tolerance_s
         named = [(f"sonar[{i}]", s) for i, s in enumerate(self.sonars)] + [("odometry", self.odom), ("user input", self.user)]
         for name, inp in named:
             if inp.fault is not None:
@@ -311,19 +384,29 @@ class DeploymentController:
             if inp.stamp is None:
                 return f"no {name} received yet"
             age = now - inp.stamp
+            if not math.isfinite(age):  # never: stamps and now are checked finite
+                return f"invalid {name} stamp {inp.stamp!r}"
+            if age < -ahead:  # a future stamp, or a clock behind the stamps: never fresh
+                return f"{name} stamp {-age:.3f} s after the controller clock (> {ahead:.3f} s): clock fault"
             if age > stale:
                 return f"stale {name}: {age:.3f} s > {stale:.3f} s"
         return None
 
     def limit(self, v: float, w: float) -> tuple[float, float]:
-        c = self.cfg
-        v = min(max(float(v), -abs(c.max_reverse_speed)), abs(c.max_linear_speed))
-        w = min(max(float(w), -abs(c.max_angular_speed)), abs(c.max_angular_speed))
+        c = self.cfg  # validated: finite, max_reverse_speed >= 0, the others > 0
+        v = min(max(float(v), -c.max_reverse_speed), c.max_linear_speed)
+        w = min(max(float(w), -c.max_angular_speed), c.max_angular_speed)
         return v, w
 
     def step(self, now: float) -> tuple[float, float, str]:
         """The command (v [m/s], w [rad/s], reason) at time ``now`` (same clock as the stamps)."""
         self.last_action = None
+        try:
+            now = float(now)
+        except (TypeError, ValueError):
+            return 0.0, 0.0, f"invalid controller clock {now!r}"
+        if not math.isfinite(now):
+            return 0.0, 0.0, f"non-finite controller clock {now!r}"
         if self.estop_latched:
             return 0.0, 0.0, "e-stop latched (reset required)"
         bad = self._check_inputs(now)

@@ -188,8 +188,16 @@ class SimChairNode:
 
 @hydra.main(config_path=CONFIG_PATH, config_name="deploy", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    SimChairNode(cfg.deploy).spin()
+    from wcrl.cli import one_line_errors
+    from wcrl.validation import validate
+
+    with one_line_errors():
+        validate("deploy", cfg)
+        node = SimChairNode(cfg.deploy)
+    node.spin()
 
 
 if __name__ == "__main__":
-    main()
+    from wcrl.cli import run as _run_cli
+
+    _run_cli(main)  # a bad value or override: one line and exit 2 (HYDRA_FULL_ERROR=1: the traceback)

@@ -160,6 +160,25 @@ class WheelchairSim:
         self._com_offset_t = tuple(float(v) for v in self._com_offset)
         self.chassis_mass = self.robot.chassis_mass
 
+    def set_world(self, world: World) -> None:
+        """Rebuild this chair's PyBullet client around ``world`` (procedural and mixed-world training:
+        each chair of a batched env lives in its own world, :class:`wcrl.tasks.navigation.WorldMix`).
+        The chassis mass in use is kept."""
+        if world is self.world:
+            return
+        c, mass = self.client, self.chassis_mass
+        pb.resetSimulation(physicsClientId=c)
+        pb.setGravity(0, 0, -self.physics.gravity, physicsClientId=c)
+        pb.setPhysicsEngineParameter(fixedTimeStep=self.physics.time_step, numSolverIterations=self.physics.solver_iterations,
+                                     deterministicOverlappingPairs=1, physicsClientId=c)
+        self.world = world
+        self.built = build_world(c, world)
+        self.arena = None
+        self._load_robot()
+        if mass != self.robot.chassis_mass:
+            self.set_chassis_mass(mass)
+        self._state_id = pb.saveState(physicsClientId=c)
+
     def set_chassis_mass(self, chassis_mass: float) -> None:
         """Change the chassis mass and recompute its inertia with Eq. 3.16 (domain randomisation)."""
         r = self.robot

@@ -40,6 +40,7 @@ class RewardConfig:
     goal_reward: float = 100.0  # gamma of Eq. 3.21
     time_penalty: float = -0.1  # t_p
     crash_reward: float = -100.0  # r_crash (total reward of a crash step)
+    stuck_reward: float = -50.0  # total reward of the step that ends an episode as stuck (task.stuck_terminates)
     # --- Eq. 4.13-4.14 (constants not given in the thesis)
     survival: float = 0.1  # t_r > 0
     l_p: float = -0.5  # < 0

@@ -7,9 +7,11 @@
 #                 (2.25 x 1.4 m, room for the 0.86 m sweep of the front corners) into a 1 m corridor;
 #                 U-turn round the end of a 0.5 m wall block (turning area 2.8 x 1.8 m beyond it) into
 #                 a second 1 m corridor, which runs down the vestibule's east wall; wide turn out of it
-#                 into the open area; 2 x 1.5 m lift through a 90 cm door (turn in place to exit: the
-#                 turn point lies 0.21 m off the lift's axis, the only place a 180-degree turn fits);
-#                 position under a desk.
+#                 into the open area; a 2.2 x 2.2 m lift through a 90 cm door, entered straight on the
+#                 door's axis, turn in place at its centre to exit (the real circuit's lift is 2 x 1.5 m,
+#                 where this chair's 0.86 m sweep fits the turn only on a 0.30 x 0.16 m spot off the
+#                 door's axis: docs/decisions.md "A lift the chair can turn in"; the tight version is
+#                 world=wst_train_tight); position under a desk.
 #   combined:     all 11 subgoals in one run (the Ch. 4 evaluation scenario); from subgoal 6 at the
 #                 ramp foot it goes down corridor B and turns in place 1 m before the task 7 door.
 # Reference paths are drivable by the scripted follower (wcrl.policies.PathFollower): a vertex where
@@ -39,7 +41,7 @@ ramps:
 platforms:
   - {center: [6.75, 12.75], size: [1.4, 1.5], height: 0.3}
 lifts:
-  - {center: [14.8, 2.95], size: [2.0, 1.5], door_side: "-x", door_width: 0.9}   # door centre (13.8, 2.95)
+  - {center: [14.9, 2.95], size: [2.2, 2.2], door_side: "-x", door_width: 0.9}   # door centre (13.8, 2.95); turn spot (14.9, 2.95)
 desks:
   - {center: [11.6, 0.75], size: [1.2, 0.7], height: 0.75}
 labels:
@@ -47,7 +49,7 @@ labels:
   - {at: [6.75, 9.0], text: "5 %"}
   - {at: [6.75, 15.0], text: "10 %"}
   - {at: [8.85, 6.0], text: "1 m"}
-  - {at: [14.8, 3.35], text: "lift"}
+  - {at: [14.9, 3.6], text: "lift"}
   - {at: [11.6, 0.75], text: "desk"}
 scenarios:
   - name: sc1
@@ -58,19 +60,19 @@ scenarios:
            [6.75, 17.9], [6.75, 12.9], [6.75, 5.7]]
   # Sc.2 path: straight east through the door (7.55, 4.3) to the turn in place at (8.85, 4.24);
   # north up corridor 1 (x 8.85); U-turn on a 0.8 m arc round the block end; south down corridor 2
-  # (x 10.45) to 0.6 m past its east wall's end, then a 1 m radius turn east; straight into the lift
-  # through its door centre (13.8, 2.95) to the turn point (14.88, 2.74), 180-degree turn in place
-  # (counter-clockwise: the short leg to (14.88, 2.82) sets the direction), out through the door
-  # centre, turn in place at (11.6, 3.46) and straight south under the desk.
+  # (x 10.45) to 0.6 m past its east wall's end, then a 1 m radius turn east; onto the lift door's axis
+  # (y 2.95) 1.2 m before the door, straight in through its centre (13.8, 2.95) to the lift's centre
+  # (14.9, 2.95), 180-degree turn in place (counter-clockwise: the short leg to (14.88, 3.03) sets the
+  # direction), out through the door centre, turn in place at (11.6, 3.46) and straight south under the desk.
   - name: sc2
     tasks: [7, 8, 9, 10, 11]
     start: {x: 6.55, y: 4.3, yaw_deg: 0}
-    subgoals: [[8.85, 5.2], [10.45, 5.8], [11.45, 3.4], [14.88, 2.74], [11.6, 1.2]]
+    subgoals: [[8.85, 5.2], [10.45, 5.8], [11.45, 3.4], [14.9, 2.95], [11.6, 1.2]]
     path: [[6.55, 4.3], [7.55, 4.3], [8.55, 4.3], [8.85, 4.24], [8.85, 5.2], [8.85, 6.7],
            [8.88, 6.91], [8.96, 7.1], [9.08, 7.27], [9.25, 7.39], [9.44, 7.47], [9.65, 7.5], [9.86, 7.47],
            [10.05, 7.39], [10.22, 7.27], [10.34, 7.1], [10.42, 6.91], [10.45, 6.7], [10.45, 5.8],
            [10.45, 4.4], [10.48, 4.14], [10.58, 3.9], [10.74, 3.69], [10.95, 3.53], [11.19, 3.43],
-           [11.45, 3.4], [12.33, 3.24], [13.8, 2.95], [14.88, 2.74], [14.88, 2.82], [13.8, 2.95],
+           [11.45, 3.4], [12.6, 2.95], [13.8, 2.95], [14.9, 2.95], [14.88, 3.03], [13.8, 2.95],
            [12.81, 3.07], [11.6, 3.46], [11.6, 1.2]]
   # combined: sc1's path, then down corridor B to the turn in place at (6.5, 4.19) (the chair stops
   # on the door's centre line, 1 m before the door), then sc2's path from the door on.
@@ -79,12 +81,12 @@ scenarios:
     tasks: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11]
     start: {x: 1.0, y: 0.75, yaw_deg: 0}
     subgoals: [[6.75, 3.0], [6.75, 5.4], [6.75, 12.6], [6.75, 17.9], [6.75, 12.9], [6.75, 5.7],
-               [8.85, 5.2], [10.45, 5.8], [11.45, 3.4], [14.88, 2.74], [11.6, 1.2]]
+               [8.85, 5.2], [10.45, 5.8], [11.45, 3.4], [14.9, 2.95], [11.6, 1.2]]
     path: [[1.0, 0.75], [5.5, 0.75], [6.4, 1.0], [6.75, 1.7], [6.75, 3.0], [6.75, 5.4], [6.75, 12.6],
            [6.75, 17.9], [6.75, 12.9], [6.75, 5.7], [6.7, 5.35], [6.58, 4.85], [6.5, 4.19], [6.7, 4.3],
            [7.55, 4.3], [8.55, 4.3], [8.85, 4.24], [8.85, 5.2], [8.85, 6.7],
            [8.88, 6.91], [8.96, 7.1], [9.08, 7.27], [9.25, 7.39], [9.44, 7.47], [9.65, 7.5], [9.86, 7.47],
            [10.05, 7.39], [10.22, 7.27], [10.34, 7.1], [10.42, 6.91], [10.45, 6.7], [10.45, 5.8],
            [10.45, 4.4], [10.48, 4.14], [10.58, 3.9], [10.74, 3.69], [10.95, 3.53], [11.19, 3.43],
-           [11.45, 3.4], [12.33, 3.24], [13.8, 2.95], [14.88, 2.74], [14.88, 2.82], [13.8, 2.95],
+           [11.45, 3.4], [12.6, 2.95], [13.8, 2.95], [14.9, 2.95], [14.88, 3.03], [13.8, 2.95],
            [12.81, 3.07], [11.6, 3.46], [11.6, 1.2]]

@@ -1,12 +1,6 @@
-# WST training track, lift on its door's axis: wst_train (see that file) with one change, the lift's
-# 90 cm door moved 0.2 m south (door_offset -0.2, centre (13.8, 2.75)). In wst_train the 180-degree
-# turn in place fits only in a 0.30 x 0.16 m box 0.12 m off the door's axis (scripts/turn_window.py:
-# x 14.62-14.92, y 2.67-2.83), so a chair that enters straight must shift sideways before it can
-# turn; here the door's axis (y 2.75) runs through that box (x 14.54-14.92), so the lift is entered
-# straight, turned in and left straight, as Table 3.2 task 10 describes it. Everything else is
-# wst_train's. The reference paths enter on y 2.75 from (12.5, 2.75), turn at (14.8, 2.75) (subgoal 10
-# there; the short leg to (14.78, 2.83) sets the direction) and leave through (13.8, 2.75).
-# The scripted follower drives it with drive.turn_done_deg=20 (its turn in place ends facing the way out).
+# wst_train_tight: the WST training track as it was before the lift was enlarged (docs/decisions.md,
+# "A lift the chair can turn in"): its 2 x 1.5 m lift fits the 180-degree turn only on a 0.30 x 0.16 m
+# spot 0.12 m off the door's axis. Kept for comparison (world=wst_train_tight).
 # WST training track (Fig. 3.8a, Table 3.2), rebuilt from the thesis's description: the Gazebo map
 # itself is not published, so the layout is ours; the widths and inclines are the stated ones.
 # Walls are 0.1 m thick and drawn on their centre lines, 0.05 m outside the clear widths.
@@ -24,8 +18,8 @@
 # Reference paths are drivable by the scripted follower (wcrl.policies.PathFollower): a vertex where
 # the path turns by more than 100 degrees is where the chair stops and turns in place; doors are
 # crossed on straight, centred segments starting at least 1 m before them.
-name: wst_train_lift_axis
-description: WST training track (Fig. 3.8a) with the lift's door on the axis of its turn spot; two scenarios covering the 11 tasks of Table 3.2
+name: wst_train_tight
+description: WST training track with the tight 2 x 1.5 m lift of the real circuit (the pre-2026-12-17 wst_train)
 bounds: [-0.5, -0.5, 16.5, 19.5]
 wall_height: 1.0
 wall_thickness: 0.1
@@ -48,7 +42,7 @@ ramps:
 platforms:
   - {center: [6.75, 12.75], size: [1.4, 1.5], height: 0.3}
 lifts:
-  - {center: [14.8, 2.95], size: [2.0, 1.5], door_side: "-x", door_width: 0.9, door_offset: -0.2}   # door centre (13.8, 2.75)
+  - {center: [14.8, 2.95], size: [2.0, 1.5], door_side: "-x", door_width: 0.9}   # door centre (13.8, 2.95)
 desks:
   - {center: [11.6, 0.75], size: [1.2, 0.7], height: 0.75}
 labels:
@@ -65,9 +59,6 @@ scenarios:
     subgoals: [[6.75, 3.0], [6.75, 5.4], [6.75, 12.6], [6.75, 17.9], [6.75, 12.9], [6.75, 5.7]]
     path: [[1.0, 0.75], [5.5, 0.75], [6.4, 1.0], [6.75, 1.7], [6.75, 3.0], [6.75, 5.4], [6.75, 12.6],
            [6.75, 17.9], [6.75, 12.9], [6.75, 5.7]]
-  # (this file: from subgoal 9 the path bends onto y 2.75 at (12.5, 2.75), enters the lift straight, turns
-  # in place at (14.8, 2.75), leaves straight on y 2.75 to (12.8, 2.75) and turns at (11.6, 3.46); the
-  # wst_train description below holds up to subgoal 9 and from (11.6, 3.46) on)
   # Sc.2 path: straight east through the door (7.55, 4.3) to the turn in place at (8.85, 4.24);
   # north up corridor 1 (x 8.85); U-turn on a 0.8 m arc round the block end; south down corridor 2
   # (x 10.45) to 0.6 m past its east wall's end, then a 1 m radius turn east; straight into the lift
@@ -77,13 +68,13 @@ scenarios:
   - name: sc2
     tasks: [7, 8, 9, 10, 11]
     start: {x: 6.55, y: 4.3, yaw_deg: 0}
-    subgoals: [[8.85, 5.2], [10.45, 5.8], [11.45, 3.4], [14.8, 2.75], [11.6, 1.2]]
+    subgoals: [[8.85, 5.2], [10.45, 5.8], [11.45, 3.4], [14.88, 2.74], [11.6, 1.2]]
     path: [[6.55, 4.3], [7.55, 4.3], [8.55, 4.3], [8.85, 4.24], [8.85, 5.2], [8.85, 6.7],
            [8.88, 6.91], [8.96, 7.1], [9.08, 7.27], [9.25, 7.39], [9.44, 7.47], [9.65, 7.5], [9.86, 7.47],
            [10.05, 7.39], [10.22, 7.27], [10.34, 7.1], [10.42, 6.91], [10.45, 6.7], [10.45, 5.8],
            [10.45, 4.4], [10.48, 4.14], [10.58, 3.9], [10.74, 3.69], [10.95, 3.53], [11.19, 3.43],
-           [11.45, 3.4], [12.0, 2.95], [12.5, 2.75], [13.8, 2.75], [14.8, 2.75], [14.78, 2.83], [13.8, 2.75],
-           [12.8, 2.75], [11.6, 3.46], [11.6, 1.2]]
+           [11.45, 3.4], [12.33, 3.24], [13.8, 2.95], [14.88, 2.74], [14.88, 2.82], [13.8, 2.95],
+           [12.81, 3.07], [11.6, 3.46], [11.6, 1.2]]
   # combined: sc1's path, then down corridor B to the turn in place at (6.5, 4.19) (the chair stops
   # on the door's centre line, 1 m before the door), then sc2's path from the door on.
   - name: combined
@@ -91,12 +82,12 @@ scenarios:
     tasks: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11]
     start: {x: 1.0, y: 0.75, yaw_deg: 0}
     subgoals: [[6.75, 3.0], [6.75, 5.4], [6.75, 12.6], [6.75, 17.9], [6.75, 12.9], [6.75, 5.7],
-               [8.85, 5.2], [10.45, 5.8], [11.45, 3.4], [14.8, 2.75], [11.6, 1.2]]
+               [8.85, 5.2], [10.45, 5.8], [11.45, 3.4], [14.88, 2.74], [11.6, 1.2]]
     path: [[1.0, 0.75], [5.5, 0.75], [6.4, 1.0], [6.75, 1.7], [6.75, 3.0], [6.75, 5.4], [6.75, 12.6],
            [6.75, 17.9], [6.75, 12.9], [6.75, 5.7], [6.7, 5.35], [6.58, 4.85], [6.5, 4.19], [6.7, 4.3],
            [7.55, 4.3], [8.55, 4.3], [8.85, 4.24], [8.85, 5.2], [8.85, 6.7],
            [8.88, 6.91], [8.96, 7.1], [9.08, 7.27], [9.25, 7.39], [9.44, 7.47], [9.65, 7.5], [9.86, 7.47],
            [10.05, 7.39], [10.22, 7.27], [10.34, 7.1], [10.42, 6.91], [10.45, 6.7], [10.45, 5.8],
            [10.45, 4.4], [10.48, 4.14], [10.58, 3.9], [10.74, 3.69], [10.95, 3.53], [11.19, 3.43],
-           [11.45, 3.4], [12.0, 2.95], [12.5, 2.75], [13.8, 2.75], [14.8, 2.75], [14.78, 2.83], [13.8, 2.75],
-           [12.8, 2.75], [11.6, 3.46], [11.6, 1.2]]
+           [11.45, 3.4], [12.33, 3.24], [13.8, 2.95], [14.88, 2.74], [14.88, 2.82], [13.8, 2.95],
+           [12.81, 3.07], [11.6, 3.46], [11.6, 1.2]]

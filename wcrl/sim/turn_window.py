@@ -7,9 +7,13 @@ falls below the task's ``crash_range`` (0.05 m, ``conf/task/autonomous.yaml``): 
 of ``wcrl.tasks.navigation``. Static placement, so it is the geometry's bound, not a driving test
 (the chair also moves while it turns). Prints the grid (``#`` feasible) and the feasible box.
 
-Sc.2's lift (2 x 1.5 m, Table 3.2 task 10) with this chair (1.10 x 0.64 m, axle 0.30 m from the rear):
+``--margin M`` asks for M metres to spare under both rules (contact within M, a range below
+crash_range + M): the track's turns in place are sized to fit with 0.10 m (docs/decisions.md, "A lift
+the chair can turn in"; tests/test_worlds.py pins it). Sc.2's lift (Table 3.2 task 10) with this
+chair (1.10 x 0.64 m, axle 0.30 m from the rear):
 
-    python scripts/turn_window.py --world wst_train --at 14.8,2.75 --from -10 --to 184
+    python -m wcrl.sim.turn_window --world wst_train --at 14.9,2.95 --from -10 --to 184 --margin 0.1
+    python -m wcrl.sim.turn_window --world wst_train_tight --at 14.8,2.75 --from -10 --to 184
 """
 from __future__ import annotations
 
@@ -23,14 +27,15 @@ from wcrl.sim.simulator import WheelchairSim
 from wcrl.sim.world import Pose2D, load_world
 
 
-def turn_window(sim: WheelchairSim, xs, ys, headings_deg, crash_range: float) -> np.ndarray:
-    """Boolean grid [len(xs), len(ys)]: the turn through every heading fits at (x, y)."""
+def turn_window(sim: WheelchairSim, xs, ys, headings_deg, crash_range: float, margin: float = 0.0) -> np.ndarray:
+    """Boolean grid [len(xs), len(ys)]: the turn through every heading fits at (x, y), with ``margin``
+    metres to spare under both crash rules."""
     ok = np.zeros((len(xs), len(ys)), dtype=bool)
     heads = [math.radians(h) for h in headings_deg]
     for i, x in enumerate(xs):
         for j, y in enumerate(ys):
-            ok[i, j] = all(sim.pose_is_free(Pose2D(float(x), float(y), h), margin=0.0)
-                           and float(sim.reset(Pose2D(float(x), float(y), h))["clearance"][0]) >= crash_range
+            ok[i, j] = all(sim.pose_is_free(Pose2D(float(x), float(y), h), margin=margin)
+                           and float(sim.reset(Pose2D(float(x), float(y), h))["clearance"][0]) >= crash_range + margin
                            for h in heads)
     return ok
 
@@ -46,6 +51,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--step", type=float, default=4.0, help="heading step (deg)")
     ap.add_argument("--crash-range", type=float, default=None,
                     help="range-reading crash threshold (m); default: the task config's crash_range")
+    ap.add_argument("--margin", type=float, default=0.0, help="metres to spare under both crash rules")
     args = ap.parse_args(argv)
     try:
         cx, cy = (float(v) for v in args.at.split(","))
@@ -64,10 +70,10 @@ def main(argv=None) -> dict:
     heads = list(np.arange(args.h0, args.h1, sign * args.step)) + [args.h1]
     sim = WheelchairSim(load_world(args.world))
     try:
-        ok = turn_window(sim, xs, ys, heads, crash_range)
+        ok = turn_window(sim, xs, ys, heads, crash_range, max(0.0, args.margin))
     finally:
         sim.close()
-    print(f"{args.world}: turn from {args.h0:g} to {args.h1:g} deg, crash range {crash_range:g} m; "
+    print(f"{args.world}: turn from {args.h0:g} to {args.h1:g} deg, crash range {crash_range:g} m, margin {args.margin:g} m; "
           f"rows x, columns y from {ys[0]:.2f} by {args.res:g} m ('#': fits)")
     for i, x in enumerate(xs):
         print(f"x {x:6.2f}  " + "".join("#" if v else "." for v in ok[i]))
