@@ -1,4 +1,4 @@
-"""Agreeability reward of the "original SAC" baseline (Table 4.2, Eq. 4.15, THESIS_NOTES 5).
+"""Agreeability reward of the "original SAC" baseline (Table 4.2, Eq. 4.15, docs/thesis_notes.md §5).
 
 :class:`AgreeabilityReward` adds ``weight * psi`` to the env reward, with
 

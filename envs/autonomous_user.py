@@ -1,4 +1,4 @@
-"""The simulated user's clean command: a frozen autonomous policy (Sec. 4.2, THESIS_NOTES 4).
+"""The simulated user's clean command: a frozen autonomous policy (Sec. 4.2, docs/thesis_notes.md §4).
 
 :class:`AutonomousUser` loads a trained autonomous SAC policy from a ``wcrl.train`` checkpoint
 (``policies/sac_wst/policy.pt`` by default in ``conf/task/shared_control.yaml``) and, every step

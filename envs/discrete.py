@@ -1,4 +1,4 @@
-"""Discrete (v, w) actions for the DQN ablation (Sec. 3.4.2, THESIS_NOTES section 3).
+"""Discrete (v, w) actions for the DQN ablation (Sec. 3.4.2, docs/thesis_notes.md section 3).
 
 :class:`DiscreteActions` gives the env a one-hot action over a grid of ``n_linear`` linear values
 evenly in ``linear_range`` (default [0, 1], i.e. 0, 0.5 and 1 of v_max: the chair never reverses)

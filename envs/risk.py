@@ -1,4 +1,4 @@
-"""State risk of the user's intended command (Sec. 4.3.3, Eq. 4.10-4.11, THESIS_NOTES 5).
+"""State risk of the user's intended command (Sec. 4.3.3, Eq. 4.10-4.11, docs/thesis_notes.md §5).
 
 For the noisy user command u = [v, w] (normalised, in [-1, 1]) and the range readings::
 
@@ -12,7 +12,7 @@ left, w < 0: right). Edge cases (the thesis leaves them open):
   toward the obstacle), even below the safety range;
 * a range at or below minSafetyRange with non-zero intent -> 1 (the exponent is >= 0, clipped);
 * far obstacles / +inf ranges -> close to / exactly 0;
-* reverse (v < 0): the chassis has no rear sonars (THESIS_NOTES 1), so the front sensors say
+* reverse (v < 0): the chassis has no rear sonars (docs/thesis_notes.md §1), so the front sensors say
   nothing about what is behind. ``reverse`` picks the rule:
   ``"rear_side"`` (default): minFrontRange is replaced by the minimum of the rear-most side
   sensors (the side mounts with the smallest x, both sides), the only sensors that see obstacles

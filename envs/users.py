@@ -3,11 +3,11 @@
 The transforms sit in a ``TransformedEnv`` after the transform that writes the clean user command
 (the autonomous policy's action) under ``user_action_clean`` [..., 2] in [-1, 1]. Each noise model
 reads that key and writes the corrupted command ``user_action`` [..., 2] in [-1, 1], the only
-command the shared-control system sees (THESIS_NOTES 4):
+command the shared-control system sees (docs/thesis_notes.md §4):
 
 * :class:`OptimalUser` - no noise (``user_action = user_action_clean``).
 * :class:`LaggyUser` (Algorithm 4) - with probability ``p`` repeat the previous *corrupted* action
-  (THESIS_NOTES 4; Algorithm 4 prints u^h_{t-1}, but "repeat the previous action" and the geometric
+  (docs/thesis_notes.md §4; Algorithm 4 prints u^h_{t-1}, but "repeat the previous action" and the geometric
   hold times of the text need the previously *emitted* action), else pass the clean one.
 * :class:`ShakyUser` (Algorithm 5) - add N(0, sigma^2) per dimension, clip to [-1, 1].
 * :class:`TwitchyUser` (Algorithm 6) - with probability ``p`` replace the command by a uniform

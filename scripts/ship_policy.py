@@ -7,7 +7,7 @@ Writes ``policies/<name>/policy.pt`` (the checkpoint, loadable with ``weights_on
 ``policies/<name>/provenance.json``: the training command, the commit the run started from, seed,
 env steps, gradient updates, wall-clock, machine, the training config, the learning-curve data
 and an evaluation (wcrl.evaluate) on the training and unseen environments (``--worlds`` with no
-name: none; shared-control models are evaluated by scripts/table4.py, which adds its results to
+name: none; shared-control models are evaluated by ``python -m wcrl.reproduce table4``, which adds its results to
 the provenance file). Also copies the learning curve. Registers the policy in ``policies/manifest.yaml`` under ``--variant``.
 Everything is written into ``policies/.<name>.staging/`` first and moved into ``policies/<name>/``
 only when the evaluation has succeeded: a failure leaves an already shipped policy as it was.
@@ -15,7 +15,7 @@ only when the evaluation has succeeded: a failure leaves an already shipped poli
     python scripts/ship_policy.py --reevaluate policies/sac_history2_wst --episodes 100 [--worlds wst_train]
 
 re-runs the stored evaluation of an already shipped policy (``eval_<world>/`` beside it, read by
-``scripts/table3_4.py`` / ``table3_5.py --from-shipped``) with more episodes and updates the
+``python -m wcrl.reproduce table3_4`` / ``table3_5 --from-shipped``) with more episodes and updates the
 ``evaluation`` entry of its provenance file; nothing else in the provenance changes.
 """
 from __future__ import annotations

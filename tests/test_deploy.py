@@ -369,3 +369,33 @@ def test_ros_hardware_in_the_loop_course_and_sonar_loss(ros_master, checkpoint):
     ok = [s for s in steps if s["reason"] == OK]
     assert ok and all(s["cmd_v"] == pytest.approx(s["user_v"] * 0.67, abs=1e-6) for s in ok)  # no assistance: the user's command
     assert math.isfinite(row["min_clearance_m"]) and (ros.tmp / "trial" / "eval_summary.csv").exists()
+
+
+@pytest.mark.slow
+def test_ros_hardware_in_the_loop_corridor_a_forward_with_assistance(ros_master):
+    """Issue 20: the real-chair model (uc_sac_laggy_dr), assistance on, joystick held forward at 0.4 from the
+    start of wst_train's corridor A for 5 s. It used to command reverse at every step (v in [-0.3, 0]) into
+    the wall behind the start; the reverse guard (controller.reverse_guard, default on) sends the user's
+    command when the assistive action would reverse blind against a safe forward command."""
+    ckpt = ROOT / "policies" / "uc_sac_laggy_dr" / "policy.pt"
+    if not ckpt.exists():
+        pytest.skip("no shipped uc_sac_laggy_dr")
+    ros = ros_master
+    sim = _start(ros, "sim", ["wcrl.deploy.sim_node", "deploy.sim.world=wst_train", "deploy.sim.duration_s=5.0",
+                              "deploy.sim.joystick=[[0.0,0.4,0.0]]", f"deploy.sim.log={ros.tmp / 'sim_log.json'}"])
+    node = _start(ros, "deploy", ["wcrl.deploy.node", "deploy=real_robot", f"deploy.checkpoint={ckpt}"])
+    try:
+        sim.wait(timeout=90)
+    except subprocess.TimeoutExpired:
+        pytest.fail("the sim node did not finish its run:\n" + (ros.tmp / "sim.log").read_text()[-3000:]
+                    + "\n--- deploy:\n" + (ros.tmp / "deploy.log").read_text()[-3000:])
+    _kill(node)
+    logs = "\n--- sim:\n" + (ros.tmp / "sim.log").read_text()[-3000:] + "\n--- deploy:\n" + (ros.tmp / "deploy.log").read_text()[-3000:]
+    assert sim.returncode == 0, logs
+    log = json.loads((ros.tmp / "sim_log.json").read_text())
+    assert log["t_start"] is not None, "the chair never got a non-zero command" + logs
+    cmds = np.array(log["cmd_received"])
+    assert np.all(cmds[:, 1] >= 0.0), f"reverse commands: {cmds[cmds[:, 1] < 0][:5]}" + logs
+    assert not any(log["contact"]), "contact in corridor A" + logs
+    xy = np.array(log["true_pose"])
+    assert xy[-1, 0] - xy[0, 0] > 1.0 and np.abs(xy[:, 1] - 0.75).max() < 0.2, xy[-1]

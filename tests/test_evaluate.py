@@ -1,4 +1,4 @@
-"""Evaluation: the Sec. 3.5.2 safety mechanism, the metrics tables, the Chapter 3 table builders."""
+"""Evaluation: the Sec. 3.5.2 safety mechanism, the metrics tables (the Chapter 3 table builders: tests/test_reproduce.py)."""
 from __future__ import annotations
 
 import json
@@ -8,7 +8,6 @@ import torch
 from tensordict import TensorDict
 
 from wcrl.config import compose
-from wcrl.reproduce import table_3_4, table_3_5
 from wcrl.safety import SafetyFilter
 from wcrl.sim.robot import RobotParams
 from wcrl.sim.sensors import RangeSensorConfig, build_layout
@@ -119,15 +118,6 @@ def test_evaluate_writes_tables(tiny_checkpoint, tmp_path, safety):
     assert len((tmp_path / "eval_episodes.csv").read_text().splitlines()) == 1 + 4
 
 
-def test_table_builders(tmp_path):
-    row = {"scenario": "sc1", "full_success": 0.5, "goal_success": 0.75, "collisions_per_episode": 0.25, "time_s": 60.0,
-           "steps": 1200.0, "reward": 10.0}
-    t4 = table_3_4({("wst_train", "RL"): [row]}, tmp_path / "t4.md")
-    assert "50.0% (88.0%)" in t4 and "not run" in t4
-    t5 = table_3_5({"baseline": [row]}, tmp_path / "t5.md")
-    assert "75.0% (93.3%)" in t5 and (tmp_path / "t5.md").exists()
-
-
 @pytest.mark.slow
 def test_ship_policy_reevaluate_updates_only_the_evaluation(tiny_checkpoint, tmp_path):
     """scripts/ship_policy.py --reevaluate: the stored evaluation is re-run with more episodes; the
@@ -203,7 +193,9 @@ def test_ship_policy_writes_nothing_until_the_evaluation_succeeds(tiny_checkpoin
     shutil.copytree(tiny_checkpoint.parent, run / "checkpoints")
     other = torch.load(tiny_checkpoint, weights_only=True)
     other["step"] = 999  # a different checkpoint: its policy.pt would differ from the first shipment's
-    torch.save(other, run / "checkpoints" / "other.pt")
+    from wcrl.checkpoint import save_checkpoint
+
+    save_checkpoint(other, run / "checkpoints" / "other.pt")  # sealed again (a changed payload fails its SHA-256)
     args = ["--run", str(run), "--name", "tiny", "--variant", "tiny", "--command", "python -m wcrl.train ...", "--commit", "abc",
             "--wall-clock-s", "1", "--worlds", "wst_train", "--episodes", "1", "--max-steps", "20", "--policies-dir", str(pol)]
     prov = ship.main(args)
@@ -252,27 +244,3 @@ def test_turn_window_script():
     assert mod.main(["--at", "14.8,3.15", "--crash-range", "0"] + cw)["feasible"] == 9
     with pytest.raises(SystemExit):
         mod.main(["--at", "14.8,2.75", "--from", "0", "--to", "90", "--crash-range", "-1"])
-
-
-@pytest.mark.slow
-def test_table3_4_script_runs_the_rl_rows_and_reads_the_shipped_dwa_rows(tiny_checkpoint, tmp_path):
-    """scripts/table3_4.py --dwa-from-shipped: the RL and RL(safe) rows evaluated from the checkpoint (one
-    folder per world and variant), the DWA rows the stored planner runs of docs/results/planners."""
-    import importlib.util
-    from pathlib import Path
-
-    root = Path(__file__).resolve().parents[1]
-    spec = importlib.util.spec_from_file_location("table3_4", root / "scripts" / "table3_4.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    text = mod.main(["--checkpoint", str(tiny_checkpoint), "--episodes", "1", "--max-steps", "10",
-                     "--dwa-from-shipped", "--out", str(tmp_path)])
-    for world in ("wst_train", "wst_unseen"):
-        for v in ("rl", "safe"):
-            s = json.loads((tmp_path / "table3_4" / f"{world}_{v}" / "eval_summary.json").read_text())["summary"]
-            assert [r["episodes"] for r in s] == [1, 1]
-        assert not (tmp_path / "table3_4" / f"{world}_dwa").exists()  # not run
-    dwa = json.loads((root / "docs" / "results" / "planners" / "dwa_wst_unseen" / "eval_summary.json").read_text())["summary"]
-    row = next(line for line in text.splitlines() if line.startswith("| Sc.1 | DWA |"))
-    assert f"{100 * dwa[0]['full_success']:.1f}%" in row.split("|")[6]
-    assert "| Sc.1 | RL | 0.0% (88.0%)" in text  # 10 steps: no episode finishes

@@ -1,4 +1,4 @@
-"""Shared-control evaluation (wcrl.evaluate_shared) and the Chapter 4 table builders."""
+"""Shared-control evaluation (wcrl.evaluate_shared); the Chapter 4 table builders: tests/test_reproduce.py."""
 from __future__ import annotations
 
 import json
@@ -9,7 +9,6 @@ import pytest
 
 from wcrl.config import compose
 from wcrl.evaluate_shared import _fresh, _row, evaluate_user, summarise, load_user_config
-from wcrl.reproduce_shared import TABLE_4_1, cell_path, table_4_1, table_4_2, table_4_3, table_risk
 
 
 def _rows():
@@ -33,22 +32,6 @@ def test_unknown_user_is_a_clear_error():
     with pytest.raises(ValueError, match="unknown simulated user 'clumsy'"):
         load_user_config("clumsy")
     assert load_user_config("laggy").p == 0.55
-
-
-def test_tables_from_cells(tmp_path):
-    cells = tmp_path / "cells"
-    cells.mkdir()
-    s = summarise(_rows(), "none", "laggy")
-    cell_path(cells, "none", "laggy").write_text(json.dumps({"summary": s}))
-    t1 = table_4_1(cells, {"none": "none", "laggy": "uc_sac_laggy"})
-    none_row = next(line for line in t1.splitlines() if line.startswith("| none"))
-    assert f"{s['success_rate']:.2f} ({TABLE_4_1['none'][2]:.2f})" in none_row
-    assert "not run (0.93)" in none_row  # optimal was not evaluated
-    t2 = table_4_2(cells, {"no assistance": "none"})
-    assert f"{s['success_rate']:.2f} / {s['crash_rate']:.2f} / {s['step_ratio']:.2f} (0.23 / 1.00 / 0.24)" in t2
-    assert "| laggy | risk-aware |" in table_risk(cells, "none", "other")
-    t3 = table_4_3(cells, {"DLAFF (sonar)": "none"})
-    assert f"{s['success_rate']:.2f} / {s['crash_rate']:.2f} (0.20 / 1.00)" in t3
 
 
 def test_unassisted_episodes_end_to_end():

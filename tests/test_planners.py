@@ -237,6 +237,7 @@ def test_dwa_drives_wst_sc1_first_subgoals():
     assert len(planner.plans) >= 2 and all(p["ok"] for p in planner.plans)
 
 
+@pytest.mark.slow
 def test_run_planner_writes_tables(tmp_path):
     from wcrl.baselines.run_planner import run
     from wcrl.config import compose

@@ -137,6 +137,7 @@ def test_assist_hook_sees_user_command(env):
     assert len(seen) == 20 and steps[5]["user_v"] == pytest.approx(0.7) and steps[5]["cmd_v"] == pytest.approx(0.35)
 
 
+@pytest.mark.slow
 def test_entry_point_without_display_and_headless_view(monkeypatch, tmp_path, capsys):
     for k in ("DISPLAY", "WAYLAND_DISPLAY", "SDL_VIDEODRIVER"):
         monkeypatch.delenv(k, raising=False)

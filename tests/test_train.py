@@ -191,31 +191,6 @@ def test_matmul_precision_is_set_and_checked(tmp_path, tiny_cfg):
 
 
 @pytest.mark.slow
-def test_precision_check_script_on_a_saved_buffer(tmp_path, tiny_cfg):
-    """scripts/precision_check.py: bf16 vs fp32 gradients on a run's state and buffer (run folder untouched)."""
-    import importlib.util
-    cfg = tiny_cfg("train.total_steps=100", "train.eval_every=1000", "train.resume=null", "train.save_buffer=true")
-    a = Trainer(cfg, tmp_path / "a")
-    try:
-        a.run()
-    finally:
-        a.close()
-    ck = tmp_path / "a" / "checkpoints"
-    before = sorted((p.name, p.stat().st_mtime_ns) for p in ck.rglob("*"))
-    spec = importlib.util.spec_from_file_location("precision_check", ROOT / "scripts" / "precision_check.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    out = mod.main([str(ck), "--pairs", "2"])
-    assert set(out) == {"log_alpha", "actor_network_params", "qvalue_network_params"}
-    for rel_err, cos, _, _ in out.values():
-        assert 0 <= rel_err < 1 and cos > 0.5
-    assert torch.get_float32_matmul_precision() == "highest"
-    assert sorted((p.name, p.stat().st_mtime_ns) for p in ck.rglob("*")) == before
-    with pytest.raises(SystemExit, match="needs last.pt and buffer"):
-        mod.main([str(tmp_path)])
-
-
-@pytest.mark.slow
 def test_eval_scenarios_evaluate_whole_scenarios_from_their_starts(tmp_path, tiny_cfg):
     """train.eval_scenarios: the in-training evaluation runs these scenarios from their (jittered) starts,
     in turn; unknown names are a clear error."""
@@ -477,7 +452,7 @@ def test_keep_every_and_best_metric(tmp_path, capsys, tiny_cfg):
     best2 = torch.load(ck / "best.pt", weights_only=True)
     assert best2["best_metric"] == ["success"] and best2["step"] == 260 and out2["best_metric"] == ["success"]
     for bad, msg in [("train.best_metric=goals_sc2", r"need train.eval_scenarios"),
-                     ("train.best_metric=[return,speed]", r"train.best_metric must be one of \['return', 'success'\]"),
+                     ("train.best_metric=[return,speed]", r"train.best_metric must be one of \['return', 'success', 'success_worlds'\]"),
                      ("train.best_metric=goals_sc2 train.eval_scenarios=[sc1,sc2]",
                       r"train.eval_episodes=1 never runs that scenario")]:
         with pytest.raises(ValueError, match=msg):

@@ -16,7 +16,7 @@ from wcrl.sim.simulator import WheelchairSim
 from wcrl.sim.world import Box, Pose2D, available_worlds, load_world
 
 WORLDS = available_worlds()
-EXPECTED = {"wst_train", "wst_train_tight", "wst_unseen", "arena", "real_circuit"}
+EXPECTED = {"wst_train", "wst_train_tight", "wst_unseen", "arena", "real_circuit", "empty_hall"}
 
 
 @pytest.fixture(scope="module")

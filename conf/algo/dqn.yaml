@@ -1,4 +1,4 @@
-# Dueling double DQN, the discrete ablation of Sec. 3.4.2 (THESIS_NOTES section 3): 15 actions =
+# Dueling double DQN, the discrete ablation of Sec. 3.4.2 (docs/thesis_notes.md section 3): 15 actions =
 # 3 linear values evenly in [0, v_max] x 5 angular values evenly in [-w_max, w_max]
 # (wcrl.envs.DiscreteActions, applied to the training and the evaluation env).
 name: dqn

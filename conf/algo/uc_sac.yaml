@@ -1,4 +1,4 @@
-# User-compliant SAC (Sec. 4.3, Algorithm 7; THESIS_NOTES 5): SAC whose entropy term is replaced by
+# User-compliant SAC (Sec. 4.3, Algorithm 7; docs/thesis_notes.md §5): SAC whose entropy term is replaced by
 # the risk-discounted KL from the user's intent prior (Eq. 4.12), with the temperature as the dual
 # variable of the constraint KL <= delta (Eq. 4.7-4.9). Same networks and hyperparameters as sac.yaml.
 # The batch needs user_prior_loc/user_prior_scale (wcrl.envs.UserPrior) and risk (wcrl.envs.Risk),

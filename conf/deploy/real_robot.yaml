@@ -26,6 +26,7 @@ joy:                        # sensor_msgs/Joy -> normalised user command
 controller:                 # wcrl.deploy.controller.ControllerConfig
   control_period_s: 0.05
   stale_after_s: null       # null: two control periods (0.1 s)
+  future_tolerance_s: 0.05  # a stamp later than the controller clock by more than this is a clock fault (never fresh)
   median_window: 3          # 3-5 readings (the robot's sonar filter)
   n_sonars: 11
   sonar_min_range: 0.0
@@ -39,6 +40,7 @@ controller:                 # wcrl.deploy.controller.ControllerConfig
   safety: false             # the Sec. 3.5.2 safety mechanism
   safety_range: 0.25
   assist: true              # false: the user's command passes through (no assistance)
+  reverse_guard: true       # no rear sonar: an assistive reverse against a safe forward user command sends the user's command
 trial:                      # Sec. 4.6.3 (wcrl/deploy/trial.py)
   enabled: false
   participant: 1            # counterbalanced order: odd participants start with assistance

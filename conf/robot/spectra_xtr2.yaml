@@ -1,4 +1,4 @@
-# Invacare Spectra XTR2-like chair (THESIS_NOTES 1); every field of wcrl.sim.robot.RobotParams.
+# Invacare Spectra XTR2-like chair (docs/thesis_notes.md §1); every field of wcrl.sim.robot.RobotParams.
 length: 1.10
 width: 0.64
 height: 0.50

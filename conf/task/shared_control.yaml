@@ -27,7 +27,7 @@ prior:
   scale: 0.3
   window: null
 # State risk of the user's command (Sec. 4.3.3, Eq. 4.10-4.11): reverse = rear_side | zero | max
-# (wcrl/envs/risk.py); enabled: false writes risk = 0 (the no-risk ablation of Fig. 4.7).
+# (envs/risk.py); enabled: false writes risk = 0 (the no-risk ablation of Fig. 4.7).
 risk:
   min_safety_range: ${task.reward.min_safety_range}
   reverse: rear_side

@@ -98,6 +98,10 @@ class ControllerConfig:
     safety: bool = False
     safety_range: float = 0.25
     assist: bool = True
+    # the chair has no rear-facing sonar: an assistive action that reverses while the user drives forward
+    # (or stands) is executed only when the user's own command is unsafe (the Sec. 3.5.2 test on the
+    # sonars); otherwise the user's command is (see DeploymentController.guard_reverse)
+    reverse_guard: bool = True
 
     def __post_init__(self):
         self.validate()
@@ -133,7 +137,7 @@ class ControllerConfig:
         num("max_angular_speed", 0.0, 20.0)
         num("max_user_command_norm", 0.0, 1.0)
         num("safety_range", 0.0, 10.0)
-        for name in ("inf_is_max_range", "safety", "assist"):
+        for name in ("inf_is_max_range", "safety", "assist", "reverse_guard"):
             if not isinstance(getattr(self, name), bool):
                 bad(name, "true or false")
 
@@ -227,13 +231,17 @@ class DeploymentController:
         self.risk = None
         if rk.get("enabled", True):
             self.risk = Risk(layout, min_safety_range=float(rk.get("min_safety_range", 0.25)), reverse=str(rk.get("reverse", "rear_side")))
+        from wcrl.safety import SafetyFilter
+
         self.safety = None
         if self.cfg.safety:
-            from wcrl.safety import SafetyFilter
-
             self.safety = SafetyFilter(layout, self.v_max, self.w_max, float(self.cfg.safety_range))
+        # the reverse guard's test of the user's command (the same Sec. 3.5.2 rule, always built)
+        self._user_check = SafetyFilter(layout, self.v_max, self.w_max, float(self.cfg.safety_range))
         self.last_observation: np.ndarray | None = None
-        self.last_action: np.ndarray | None = None  # normalised, before safety and limits
+        self.last_action: np.ndarray | None = None  # normalised, before the reverse guard, safety and limits
+        self.last_guard: str | None = None  # what the reverse guard did at the last step (None: nothing)
+        self.guard_count = 0
         self.last_risk = np.zeros(2, dtype=np.float32)
 
     # ------------------------------------------------------------------ inputs
@@ -383,11 +391,12 @@ class DeploymentController:
         for name, inp in named:
             if inp.stamp is None:
                 return f"no {name} received yet"
+        for name, inp in named:  # a future stamp, or a clock behind the stamps: never fresh
             age = now - inp.stamp
-            if not math.isfinite(age):  # never: stamps and now are checked finite
-                return f"invalid {name} stamp {inp.stamp!r}"
-            if age < -ahead:  # a future stamp, or a clock behind the stamps: never fresh
+            if not math.isfinite(age) or age < -ahead:
                 return f"{name} stamp {-age:.3f} s after the controller clock (> {ahead:.3f} s): clock fault"
+        for name, inp in named:
+            age = now - inp.stamp
             if age > stale:
                 return f"stale {name}: {age:.3f} s > {stale:.3f} s"
         return None
@@ -426,6 +435,9 @@ class DeploymentController:
             return 0.0, 0.0, f"invalid policy action {a.tolist()}"
         a = np.clip(a, -1.0, 1.0)
         self.last_action = a.astype(np.float32)
+        self.last_guard = None
+        if self.cfg.assist and self.policy is not None and self.cfg.reverse_guard:
+            a = self.guard_reverse(a)
         reason = OK
         if self.safety is not None:
             from tensordict import TensorDict
@@ -436,6 +448,28 @@ class DeploymentController:
                 return 0.0, 0.0, "safety stop (Sec. 3.5.2): moving toward an obstacle below the safety range"
         v, w = self.limit(a[0] * self.v_max, a[1] * self.w_max)
         return v, w, reason
+
+
+    def guard_reverse(self, a: np.ndarray) -> np.ndarray:
+        """The assistive action ``a`` (normalised), or the user's command instead when ``a`` reverses
+        while the user drives forward or stands and the user's command is safe.
+
+        Why: no sonar faces backward (the rear-most pair looks sideways), so a reversing chair is blind
+        behind. The shipped real-chair model (policies/uc_sac_laggy_dr, trained in the open arena only)
+        reverses in a 1.5 m corridor: the +-30 / +-60 deg front sonars see the corridor walls at 0.77 /
+        0.49 m, which in the arena meant an obstacle ahead, so with the joystick held forward it backed
+        into the wall behind the start of corridor A. Reversing against the user stays allowed when the
+        user's command is itself unsafe (it closes in on a reading below the safety range)."""
+        u = self.user_action.astype(np.float64)
+        if not (a[0] < -1e-3 and u[0] > -1e-3):
+            return a
+        sonar = torch.from_numpy(self.filtered_sonar())
+        if bool(self._user_check.unsafe(torch.tensor(u, dtype=torch.float32), sonar).item()):
+            self.last_guard = "assistive reverse allowed: the user's command is unsafe"
+            return a
+        self.last_guard = "assistive reverse refused (no rear sensing): the user's command"
+        self.guard_count += 1
+        return u
 
 
 # ---------------------------------------------------------------------- loading

@@ -1,7 +1,7 @@
 """The simulated powered wheelchair: parameters, chassis inertia (Eq. 3.16) and URDF generation.
 
 The model follows Sec. 3.3.3: a rear-wheel differential-drive chair with two free-rolling front
-casters, sized like an Invacare Spectra XTR2 (THESIS_NOTES 1). The URDF is generated from a
+casters, sized like an Invacare Spectra XTR2 (docs/thesis_notes.md §1). The URDF is generated from a
 :class:`RobotParams` so that domain randomisation (Sec. 4.6.2) can resample the mass and recompute
 the inertia without a file on disk.
 
@@ -19,7 +19,7 @@ from ..options import dataclass_from_mapping
 
 @dataclass(frozen=True)
 class RobotParams:
-    """Geometry, mass and drive limits of the chair. Defaults: Spectra XTR2-like (THESIS_NOTES 1).
+    """Geometry, mass and drive limits of the chair. Defaults: Spectra XTR2-like (docs/thesis_notes.md §1).
 
     Lengths in metres, masses in kg, velocities in m/s and rad/s.
     """
@@ -43,7 +43,7 @@ class RobotParams:
     caster_mass: float = 1.0
     max_linear_speed: float = 0.67  #: v for an action of 1 (Sec. 3.5.1)
     max_angular_speed: float = 1.3  #: w for an action of 1 (Sec. 3.5.1)
-    max_linear_accel: float = 0.8  #: controller limit, m/s^2 (not in the thesis: THESIS_NOTES 1)
+    max_linear_accel: float = 0.8  #: controller limit, m/s^2 (not in the thesis: docs/thesis_notes.md §1)
     max_angular_accel: float = 2.0  #: controller limit, rad/s^2 (not in the thesis)
     max_wheel_torque: float = 80.0  #: N m per drive wheel
     wheel_friction: float = 1.0

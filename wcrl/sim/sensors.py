@@ -20,7 +20,7 @@ import numpy as np
 from ..options import dataclass_from_mapping
 from .robot import RobotParams
 
-# Default sonar layout (THESIS_NOTES 1: front fully covered, both sides, no rear): five sonars on
+# Default sonar layout (docs/thesis_notes.md §1: front fully covered, both sides, no rear): five sonars on
 # the front edge at 0, +-30, +-60 degrees and three on each side facing outwards, spread along the
 # chassis. Each entry: (x, y, yaw_deg) in the chassis frame, x measured from the drive axle.
 # Filled in from the robot geometry by :func:`default_sonar_layout`.

@@ -47,7 +47,7 @@ class PhysicsConfig:
 
 @dataclass
 class RandomizationConfig:
-    """Domain randomisation switches (Sec. 4.6.2, THESIS_NOTES 5). All off by default.
+    """Domain randomisation switches (Sec. 4.6.2, docs/thesis_notes.md §5). All off by default.
 
     ``mass_range``: chassis mass resampled uniformly from [lo, hi] kg every ``resample_every``
     episodes, with the inertia recomputed by Eq. 3.16. ``period_jitter_mean``: each control period

@@ -43,7 +43,9 @@ def _int_text(value: int) -> str:
     """An integer for a message: itself, or its size when it is huge (str() of 5000 digits raises)."""
     if abs(value) <= 10 ** 18:
         return str(value)
-    return f"an integer of about {max(1, round(abs(value).bit_length() * 0.30103))} digits"
+    if abs(value).bit_length() < 14_000:  # str() of more than 4300 digits raises ValueError (Python >= 3.11)
+        return f"an integer of {len(str(abs(value)))} digits"
+    return f"an integer of about {round(abs(value).bit_length() * 0.30103)} digits"
 
 
 def _short(value: Any) -> str:

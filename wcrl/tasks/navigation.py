@@ -80,7 +80,7 @@ REMOVED_TASK_KEYS = frozenset({
 class TaskConfig:
     reset_mode: str = "train"  # train (random scenario/subgoal/start) | eval (scenario start, in order)
     scenario: str | None = None  # eval: the scenario to run (default: the first)
-    crash_range: float = 0.05  # m from the chassis; a range below it is a crash (THESIS_NOTES 3)
+    crash_range: float = 0.05  # m from the chassis; a range below it is a crash (docs/thesis_notes.md §3)
     overturn_deg: float = 30.0
     stuck_steps: int = 100
     stuck_distance: float = 0.05

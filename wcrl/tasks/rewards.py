@@ -1,5 +1,5 @@
 """Reward functions: autonomous navigation (Eq. 3.18-3.21, Table 3.1) and shared control
-(Eq. 4.13-4.14), with the errata of THESIS_NOTES 3 applied.
+(Eq. 4.13-4.14), with the errata of docs/thesis_notes.md §3 applied.
 
 Errata and choices (each constant here is configuration, ``conf/task/*.yaml``):
 - Table 3.1 prints r_crash = 100 and t_p = -0.1 under "- t_p": crash *replaces* the step reward by

@@ -14,7 +14,7 @@
 #                 world=wst_train_tight); position under a desk.
 #   combined:     all 11 subgoals in one run (the Ch. 4 evaluation scenario); from subgoal 6 at the
 #                 ramp foot it goes down corridor B and turns in place 1 m before the task 7 door.
-# Reference paths are drivable by the scripted follower (wcrl.policies.PathFollower): a vertex where
+# Reference paths are drivable by the scripted follower (wcrl.drivers.PathFollower): a vertex where
 # the path turns by more than 100 degrees is where the chair stops and turns in place; doors are
 # crossed on straight, centred segments starting at least 1 m before them.
 name: wst_train

@@ -89,18 +89,9 @@ task:
     start_lateral_jitter: 0.15
     start_yaw_jitter_deg: 30.0
     start_goal_clearance: 1.0
-    start_before_previous: 0.0
     arena_clearance: 0.9
     eval_start_jitter: 0.0
     eval_yaw_jitter_deg: 0.0
-    train_scenario_weights: null
-    train_subgoal_weights: null
-    train_scenario_start_p: 0.0
-    handover_start_p: 0.0
-    handover_pool_size: 256
-    turn_start_p: 0.0
-    turn_start_min_deg: 100.0
-    turn_start_jitter: 0.05
   reward:
     mode: autonomous
     l_d: 5.0

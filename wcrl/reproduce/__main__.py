@@ -1,0 +1,162 @@
+"""Regenerate the thesis's tables: ``python -m wcrl.reproduce <table> [options]``.
+
+    python -m wcrl.reproduce table3_4 [--checkpoint P] [--episodes 100] [--from-shipped | --dwa-from-shipped]
+    python -m wcrl.reproduce table3_5 [--episodes 100] [--only baseline lidar] [--from-shipped]
+    python -m wcrl.reproduce table3_4|table3_5|hall --from multirun/train/sac/<date>   # every seed, one chosen
+    python -m wcrl.reproduce hall [--checkpoint P] [--episodes 20]          # empty-hall goal reaching
+    python -m wcrl.reproduce table4 [--episodes 100] [--only table4_1,fig4_7]   # Tables 4.1-4.3, Fig. 4.7
+    python -m wcrl.reproduce fig4_3 [--episodes 20]                          # Fig. 4.3 noise sweep
+    python -m wcrl.reproduce table5_5 [--episodes 10]                        # Sec. 5.5 head control, simulated
+    python -m wcrl.reproduce all [--episodes N] [--from-shipped]             # every one of them
+
+Outputs (``--out`` changes the folder): ``docs/results/table3_4.md``, ``table3_5.md``, ``hall.md``
+(with the evaluation folders ``table3_4/``, ``table3_5/``, ``hall/``), ``docs/results/ch4/``
+(``table4_*.md``, ``fig4_7*.md|png``, ``fig4_3.md|png``, the cached ``cells/`` and ``sweep/``) and
+``docs/results/ch5/table5_5.md``. Rates carry their 95 % Wilson score interval
+(:mod:`wcrl.reproduce.stats`); ``--from`` is described in :mod:`wcrl.reproduce.runs`.
+"""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from .common import RESULTS
+
+TABLE_NAMES = ("table3_4", "table3_5", "hall", "table4", "fig4_3", "table5_5")
+
+
+def _ch3_common(p: argparse.ArgumentParser, episodes: int, out: Path) -> None:
+    p.add_argument("--episodes", type=int, default=episodes, help=f"episodes per scenario (default {episodes})")
+    p.add_argument("--max-steps", type=int, default=None, help="episode step limit (default: the world's max_steps)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=str(out), help=f"output folder (default {out})")
+    p.add_argument("--from", dest="from_", default=None, metavar="DIR",
+                   help="a folder of training runs (python -m wcrl.train -m ... writes multirun/train/<algo>/<date>/) or one "
+                        "run dir: every seed of every variant is evaluated, the seed chosen on wst_train is shown")
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m wcrl.reproduce", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="table", required=True, metavar="<table>")
+
+    p = sub.add_parser("table3_4", help="Table 3.4: RL, RL(safe), DWA on the training and the unseen env")
+    _ch3_common(p, 100, RESULTS)
+    p.add_argument("--checkpoint", default=None, help="default: the 'baseline' entry of policies/manifest.yaml")
+    p.add_argument("--planner-episodes", type=int, default=5, help="DWA episodes per scenario (deterministic but for the start jitter)")
+    p.add_argument("--from-shipped", action="store_true",
+                   help="RL rows from the evaluations ship_policy.py stored beside the checkpoint, RL(safe) rows from an "
+                        "earlier run's folders under --out, DWA rows from docs/results/planners: nothing is run")
+    p.add_argument("--dwa-from-shipped", action="store_true", help="only the DWA rows from docs/results/planners (the RL rows are run)")
+
+    p = sub.add_parser("table3_5", help="Table 3.5: the ablations on the training env")
+    _ch3_common(p, 100, RESULTS)
+    p.add_argument("--only", nargs="*", default=None, help="variants: baseline history2 no_imu lidar dqn")
+    p.add_argument("--from-shipped", action="store_true",
+                   help="the evaluations ship_policy.py stored beside each checkpoint (eval_wst_train/) instead of re-running")
+
+    p = sub.add_parser("hall", help="empty-hall goal reaching: 8 bearings, 4 m")
+    _ch3_common(p, 20, RESULTS)
+    p.add_argument("--checkpoint", default=None, help="default: the 'baseline' entry of policies/manifest.yaml")
+
+    p = sub.add_parser("table4", help="Tables 4.1-4.3 and Fig. 4.7 (shared control)")
+    p.add_argument("--episodes", type=int, default=100)
+    p.add_argument("--num-envs", type=int, default=4)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=str(RESULTS / "ch4"))
+    p.add_argument("--only", default=None, help="comma-separated: table4_1,table4_2,table4_3,fig4_7,fig4_7_wst (default: all)")
+    p.add_argument("--force", action="store_true", help="rerun cached cells")
+    p.add_argument("--variants", default=None, help="comma-separated: evaluate only these variants' cells, write no table")
+
+    p = sub.add_parser("fig4_3", help="Fig. 4.3: the noise sweep, unassisted")
+    p.add_argument("--episodes", type=int, default=20)
+    p.add_argument("--num-envs", type=int, default=4)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=str(RESULTS / "ch4"))
+    p.add_argument("--force", action="store_true", help="rerun cached levels")
+
+    p = sub.add_parser("table5_5", help="Sec. 5.5: head control with and without assistance, simulated")
+    p.add_argument("--episodes", type=int, default=10)
+    p.add_argument("--num-envs", type=int, default=4)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--assist", default="uc_sac_laggy_wst,uc_sac_laggy_dr")
+    p.add_argument("--out", default=str(RESULTS / "ch5"))
+
+    p = sub.add_parser("all", help="every table above, each with its defaults unless given here")
+    p.add_argument("--episodes", type=int, default=None, help="for every table (default: each table's own)")
+    p.add_argument("--max-steps", type=int, default=None, help="Chapter 3 tables and the hall")
+    p.add_argument("--num-envs", type=int, default=None, help="Chapter 4 and 5 tables")
+    p.add_argument("--seed", type=int, default=None)
+    p.add_argument("--out", default=str(RESULTS), help="Chapter 3 and the hall here, Chapter 4 in <out>/ch4, 5 in <out>/ch5")
+    p.add_argument("--from-shipped", action="store_true", help="table3_4 and table3_5 from the stored evaluations")
+    p.add_argument("--force", action="store_true", help="rerun the cached Chapter 4 cells and sweep levels")
+    p.add_argument("--skip", nargs="*", default=[], choices=TABLE_NAMES, help="tables not to run")
+    return ap
+
+
+def all_argvs(args) -> list[list[str]]:
+    """The command line of each table that ``all`` runs."""
+    out = Path(args.out)
+    argvs = []
+    for t in TABLE_NAMES:
+        if t in args.skip:
+            continue
+        a = [t]
+        if args.episodes is not None:
+            a += ["--episodes", str(args.episodes)]
+        if args.seed is not None:
+            a += ["--seed", str(args.seed)]
+        if t in ("table3_4", "table3_5", "hall"):
+            a += ["--out", str(out)]
+            if args.max_steps:
+                a += ["--max-steps", str(args.max_steps)]
+            if args.from_shipped and t != "hall":
+                a.append("--from-shipped")
+        else:
+            a += ["--out", str(out / ("ch5" if t == "table5_5" else "ch4"))]
+            if args.num_envs is not None:
+                a += ["--num-envs", str(args.num_envs)]
+            if args.force and t != "table5_5":
+                a.append("--force")
+        argvs.append(a)
+    return argvs
+
+
+def main(argv: list[str] | None = None):
+    """Run one table (or ``all``); returns what the table's runner returns (its text, or for
+    ``table4`` / ``fig4_3`` / ``all`` a dict)."""
+    ap = parser()
+    args = ap.parse_args(argv)
+    if getattr(args, "from_", None):
+        clash = [o for o, on in (("--checkpoint", getattr(args, "checkpoint", None)),
+                                 ("--from-shipped", getattr(args, "from_shipped", False))) if on]
+        if clash:
+            ap.error(f"--from evaluates the runs it finds: it does not go with {', '.join(clash)}")
+    if args.table == "table3_4":
+        from .chapter3 import run_table3_4
+        return run_table3_4(args)
+    if args.table == "table3_5":
+        from .chapter3 import run_table3_5
+        return run_table3_5(args)
+    if args.table == "hall":
+        from .hall import run_hall
+        return run_hall(args)
+    if args.table == "table4":
+        from .chapter4 import TABLES, run_table4
+        if args.only is None:
+            args.only = ",".join(TABLES)
+        return run_table4(args)
+    if args.table == "fig4_3":
+        from .chapter4 import run_fig4_3
+        return run_fig4_3(args)
+    if args.table == "table5_5":
+        from .chapter5 import run_table5_5
+        return run_table5_5(args)
+    return {a[0]: main(a) for a in all_argvs(args)}
+
+
+if __name__ == "__main__":
+    from ..cli import one_line_errors
+
+    with one_line_errors():
+        main()
