@@ -177,3 +177,36 @@ def make_shared_control_env(cfg: Mapping, base, seed: int | None = None) -> Shar
     if history > 1:
         transforms.append(CatFrames(N=history, dim=-1, in_keys=["observation"], out_keys=["observation"]))
     return SharedControlEnv(base, Compose(*transforms))
+
+
+def make_person_shared_control_env(cfg: Mapping, base, command: Transform) -> SharedControlEnv:
+    """The shared-control env with a person in the simulated user's place (issue 21).
+
+    ``command`` (e.g. :class:`wcrl.envs.person.PersonCommand`) writes the person's ``user_action``
+    where :func:`make_shared_control_env` puts the autonomous user and its noise model; the rest of
+    the stack is the same: the risk (``task.risk``), the user prior (``task.prior``), the
+    ``task.observation`` entries and, with ``sensors.history > 1``, ``CatFrames``. So an assistive
+    model trained with ``cfg`` (its checkpoint's config) sees what it saw in training.
+    """
+    if command is None or not isinstance(command, Transform):
+        raise TypeError(f"command must be a Transform that writes user_action, got {type(command).__name__}")
+    if "sonar" not in base.sim.layouts:
+        raise ValueError(f"shared control needs the sonar range sensors (sensors=sonar); this env has {sorted(base.sim.layouts)}")
+    task = cfg.get("task", {}) or {}
+    rk = dict(task.get("risk") or {})
+    if rk.get("enabled", True):
+        risk = Risk(base.sim.layouts["sonar"], min_safety_range=float(rk.get("min_safety_range", 0.25)),
+                    reverse=str(rk.get("reverse", "rear_side")))
+    else:
+        risk = ZeroRisk()
+    pr = dict(task.get("prior") or {})
+    entries = task.get("observation")
+    if not entries:
+        raise ValueError("config task.observation is empty: list the shared-control observation entries")
+    transforms = [command, risk, UserPrior(scale=pr.get("scale", 0.3), window=pr.get("window")), ObservationAssembler(entries)]
+    history = int((cfg.get("sensors", {}) or {}).get("history", 1))
+    if history < 1:
+        raise ValueError(f"sensors.history must be >= 1, got {history}")
+    if history > 1:
+        transforms.append(CatFrames(N=history, dim=-1, in_keys=["observation"], out_keys=["observation"]))
+    return SharedControlEnv(base, Compose(*transforms))

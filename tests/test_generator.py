@@ -133,3 +133,31 @@ def test_the_tight_lift_does_not_fit_the_turn_on_its_axis():
         assert not turn_window(sim, [14.8], [2.95], heads, crash_range=0.05).any()
     finally:
         sim.close()
+
+
+def test_default_layouts_are_valid_and_every_doorway_passes_the_inflated_chair():
+    """150 default layouts: every room and junction connected on the 0.34 m-inflated grid (0.9 m
+    doors stay open; with 0.4 m they closed and 130 of 150 layouts were refused)."""
+    from wcrl.sim.generator import GeneratedWorld, _layout
+
+    cfg, rng = GeneratorConfig(), np.random.default_rng(123)
+    valid = 0
+    for _ in range(150):
+        world, rects = _layout(cfg, rng)
+        valid += GeneratedWorld(world, rects, cfg).valid
+    assert valid >= 147
+
+
+def test_a_generator_without_valid_layouts_keeps_the_chair_in_its_world():
+    from wcrl.sim.world import load_world
+    from wcrl.tasks.navigation import NavigationTask, TaskConfig, WorldMix
+
+    impossible = GeneratorConfig.from_mapping({"inflate": 2.9})  # no room or corridor is wide enough
+    sim = WheelchairSim(load_world("wst_train"))
+    try:
+        task = NavigationTask(sim, TaskConfig(), None, WorldMix([("procedural", 1.0, impossible)], 1))
+        with pytest.warns(RuntimeWarning, match="no valid layout"):
+            task.reset()
+        assert task.world.name == "wst_train"
+    finally:
+        sim.close()

@@ -27,7 +27,7 @@ generator:
   resolution: 0.05
   wall_thickness: 0.1
   wall_height: 1.0
-  inflate: 0.4
+  inflate: 0.34              # m: the chair half-width 0.32 + slack (a 0.9 m door keeps a free lane on the 5 cm grid)
   n_goals: 3
   goal_distance: [2.0, 8.0]
   goal_clearance: 0.45

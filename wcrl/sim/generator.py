@@ -79,7 +79,7 @@ class GeneratorConfig:
     resolution: float = 0.05
     wall_thickness: float = 0.1
     wall_height: float = 1.0
-    inflate: float = 0.4  # m: validation / goal grid inflation (chair half-width 0.32 + slack)
+    inflate: float = 0.34  # m: validation / goal grid inflation (chair half-width 0.32 + slack; a 0.9 m door stays open)
     n_goals: int = 3
     goal_distance: tuple[float, float] = (2.0, 8.0)
     goal_clearance: float = 0.45  # m: goals at least this far from any obstacle
@@ -275,7 +275,7 @@ def _furnish(cell: _Cell, cfg: GeneratorConfig, rng) -> tuple[list[Box], list[Cy
 
 
 def _layout(cfg: GeneratorConfig, rng) -> tuple[World, list[tuple[float, float]]]:
-    """One building: the world and the centres of its rooms and junctions (for validation)."""
+    """One building: the world and the free rectangles of its rooms and junctions (for validation)."""
     rows = int(rng.integers(cfg.rows[0], cfg.rows[1] + 1))
     cols = int(rng.integers(cfg.cols[0], cfg.cols[1] + 1))
     if rows * cols < 2:
@@ -345,7 +345,7 @@ def _layout(cfg: GeneratorConfig, rng) -> tuple[World, list[tuple[float, float]]
             boxes += b
             cylinders += cy_
     walls = _walls_from_raster(ras.free, cfg.resolution, cfg.wall_thickness, cfg.wall_height)
-    centres = [((cell.rect[0] + cell.rect[2]) / 2, (cell.rect[1] + cell.rect[3]) / 2) for cell in cells.values()]
+    centres = [tuple(cell.rect) for cell in cells.values()]  # x0, y0, x1, y1
     mirror = rng.random() < cfg.mirror_p
     if mirror:
         walls, boxes, cylinders, ramps, platforms, centres = _mirror(W, walls, boxes, cylinders, ramps, platforms, centres)
@@ -353,7 +353,7 @@ def _layout(cfg: GeneratorConfig, rng) -> tuple[World, list[tuple[float, float]]
     world = World(
         name="procedural", description=f"procedural building {rows}x{cols} cells{' (mirrored)' if mirror else ''}",
         bounds=(-m, -m, W + m, H + m), walls=(), boxes=tuple(walls + platforms + boxes), cylinders=tuple(cylinders),
-        ramps=tuple(ramps), scenarios=(Scenario("procedural", Pose2D(*centres[0], 0.0), (), (centres[0],), (), True),),
+        ramps=tuple(ramps), scenarios=(Scenario("procedural", Pose2D(*_mid(centres[0]), 0.0), (), (_mid(centres[0]),), (), True),),
         goal_radius=cfg.goal_radius, max_steps=cfg.max_steps, source="<generated>",
     )
     return world, centres
@@ -450,12 +450,16 @@ def _ramp(ramps, platforms, p0, p1, width, cfg: GeneratorConfig, rng) -> None:
     platforms.append(Box(mid, (*size, h), 0.0, kind="platform"))
 
 
+def _mid(rect) -> tuple[float, float]:
+    return ((rect[0] + rect[2]) / 2, (rect[1] + rect[3]) / 2)
+
+
 def _mirror(W, walls, boxes, cylinders, ramps, platforms, centres):
     fx = lambda p: (W - p[0], p[1])  # noqa: E731
     mb = lambda b: Box(fx(b.center), b.size, -b.yaw, b.z, b.kind)  # noqa: E731
     return ([mb(b) for b in walls], [mb(b) for b in boxes], [Cylinder(fx(c.center), c.radius, c.height) for c in cylinders],
             [Ramp(fx(r.start), fx(r.end), r.width, r.z_from, r.z_to) for r in ramps], [mb(b) for b in platforms],
-            [fx(c) for c in centres])
+            [(W - c[2], c[1], W - c[0], c[3]) for c in centres])
 
 
 # ------------------------------------------------------------------------------------------------
@@ -471,14 +475,16 @@ class GeneratedWorld:
         from ..baselines.occupancy import occupancy_grid
 
         self.world, self.cfg = world, cfg
-        self.grid = occupancy_grid(world, 0.1)
+        self.grid = occupancy_grid(world, 0.05)
         self.inflated = self.grid.inflated(cfg.inflate)
         free = ~self.inflated.occupied
         self.labels, _ = ndimage.label(free)
         comps = set()
-        for x, y in centres:
-            r, c = self._cell(x, y)
-            comps.add(int(self.labels[r, c]) if 0 <= r < free.shape[0] and 0 <= c < free.shape[1] else 0)
+        for rect in centres:  # each room's / junction's free space: the component most of it is in
+            (r0, r1), (c0, c1) = self.grid.world_to_cell([rect[0], rect[2]], [rect[1], rect[3]])
+            sub = self.labels[max(0, min(r0, r1)):max(r0, r1) + 1, max(0, min(c0, c1)):max(c0, c1) + 1]
+            sub = sub[sub > 0]
+            comps.add(int(np.bincount(sub).argmax()) if sub.size else 0)
         self.valid = len(comps) == 1 and 0 not in comps
         self.component = comps.pop() if self.valid else 0
         clear = self.grid.clearance >= cfg.goal_clearance
@@ -524,7 +530,8 @@ class GeneratedWorld:
 
 
 def generate_world(cfg: GeneratorConfig, rng: np.random.Generator, max_tries: int = 20) -> GeneratedWorld:
-    """A validated building from ``rng`` (layouts whose rooms are not all connected are drawn again)."""
+    """A validated building from ``rng`` (a layout whose rooms are not all connected is drawn again; with
+    the defaults none of 150 drawn was, ``tests/test_generator.py``)."""
     for _ in range(max_tries):
         world, centres = _layout(cfg, rng)
         gen = GeneratedWorld(world, centres, cfg)

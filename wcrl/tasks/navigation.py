@@ -156,7 +156,13 @@ class NavigationTask:
         mix = self.worlds
         if mix is None or (self._episodes % mix.regenerate_every != 0 and self._episodes > 0):
             return
-        name, src = mix.draw(self.rng)
+        try:
+            name, src = mix.draw(self.rng)
+        except RuntimeError as exc:  # a generator that found no valid layout: stay in the current world
+            import warnings
+
+            warnings.warn(f"{exc}; chair stays in world {self.world_name!r}", RuntimeWarning, stacklevel=2)
+            return
         world = getattr(src, "world", src)
         self.sim.set_world(world)
         self.world_name = name
