@@ -139,6 +139,13 @@ def main(cfg: DictConfig) -> None:
         drive(cfg, out)
 
 
+def cli_main() -> None:
+    """The ``wcrl-drive`` console script: :func:`main` with one-line errors (wcrl.cli)."""
+    from .cli import run as _run_cli
+
+    _run_cli(main)
+
+
 if __name__ == "__main__":
     from .cli import run as _run_cli
 

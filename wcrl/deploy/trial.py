@@ -11,6 +11,9 @@
   ``eval_summary.{csv,md,json}`` with :func:`wcrl.evaluate.summarise` / :func:`wcrl.evaluate.write_tables`
   (one summary row per condition: policy ``assist`` / ``none``), the simulator evaluation's format,
   so trial tables come from the same scripts.
+* :func:`record_sim_run`: a run in the simulator (:func:`wcrl.interfaces.teleop.run_teleop`'s episode row and
+  step records: a person at the keyboard / joystick / head camera, or a simulated participant) through the
+  same :class:`RunRecorder`, so simulated and real trials share one format (issue 21).
 
 An episode row has the simulator's columns (``success`` = the run was completed without a collision
 when the operator did not mark it otherwise, ``goals_reached`` / ``n_goals`` = 1 / 1 for a completed
@@ -29,7 +32,7 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["assistance_order", "RunRecorder", "write_trial_tables", "load_runs"]
+__all__ = ["assistance_order", "RunRecorder", "write_trial_tables", "load_runs", "record_sim_run"]
 
 STEP_COLUMNS = ["t", "x", "y", "yaw", "v_odom", "w_odom", "user_v", "user_w", "cmd_v", "cmd_w", "reason",
                 "min_range_m", "bumper"]
@@ -132,3 +135,24 @@ def write_trial_tables(out_dir: str | Path, latency: dict | None = None) -> list
            "rate_hz": float(lat.get("rate_hz", float("nan")))}
     write_tables(summary, rows, Path(out_dir), lat)
     return summary
+
+
+def record_sim_run(out_dir: str | Path, participant: int, run: int, assistance: bool, row: dict, steps: Sequence[dict],
+                   *, v_max: float, w_max: float, course: str, site: str = "simulator", extra: dict | None = None) -> Path:
+    """Record a simulator run as a trial run: every step of ``steps`` (the rows of
+    :func:`wcrl.interfaces.teleop.run_teleop`: ``t_s``, pose, odometry ``v`` / ``w``, the user's and the
+    sent command normalised, ``clearance``, ``crash``) into a :class:`RunRecorder` (a crash is the bumper:
+    collisions are its rising edges; clearance is the min range), then :meth:`RunRecorder.finish`.
+    ``completed``: every subgoal reached. ``extra`` gets the simulator's own fields (subgoals reached,
+    distance travelled, how the run ended, the exact time) next to the caller's."""
+    rec = RunRecorder(participant, run, assistance, course=course, site=site, v_max=v_max, w_max=w_max)
+    for s in steps:
+        rec.bumper(bool(s["crash"]), float(s["t_s"]))
+        rec.record(float(s["t_s"]), (s["x"], s["y"], s["yaw"]), (s["v"], s["w"]), (s["user_v"], s["user_w"]),
+                   (float(s["cmd_v"]) * v_max, float(s["cmd_w"]) * w_max), "ok", float(s["clearance"]))
+    xy = np.asarray(row.get("xy", [[s["x"], s["y"]] for s in steps]), dtype=float).reshape(-1, 2)
+    dist = float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum()) if len(xy) > 1 else 0.0
+    completed = int(row["goals_reached"]) >= int(row["n_goals"])
+    sim = {"goals_reached": int(row["goals_reached"]), "n_goals": int(row["n_goals"]), "end": row.get("end"),
+           "distance_m": round(dist, 3), "sim_time_s": float(row["time_s"]), "completed": completed}
+    return rec.finish(out_dir, completed=completed, extra={**sim, **(extra or {})})

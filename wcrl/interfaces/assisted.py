@@ -65,28 +65,25 @@ def load_assistive_model(checkpoint: str | Path, world: Mapping | None = None, s
     from omegaconf import DictConfig, OmegaConf
 
     from wcrl.envs.autonomous_user import resolve_checkpoint_path
-    from wcrl.evaluate import load_policy
+    from wcrl.evaluate import load_policy, stored_config
 
     path = resolve_checkpoint_path(str(checkpoint), "assistive-model checkpoint")
     if world is not None and not isinstance(world, DictConfig):
         world = OmegaConf.create(dict(world))
-    task = {"reset_mode": "eval", "eval_start_jitter": 0.0, "eval_yaw_jitter_deg": 0.0}
-    if scenario:
-        task["scenario"] = str(scenario)
-    from wcrl.checkpoint import POLICY_KEYS, load_checkpoint
-    from wcrl.safe_config import config_from_text
-
-    # refuse an autonomous model before anything is built (its env would need no user)
-    stored = config_from_text(load_checkpoint(path, POLICY_KEYS, what="assistive-model checkpoint")["config"],
-                              f"assistive-model checkpoint {str(path)!r}")
-    mode = OmegaConf.select(stored, "task.reward.mode")
+    task = {"reset_mode": "eval", "eval_start_jitter": 0.0, "eval_yaw_jitter_deg": 0.0,
+            "scenario": str(scenario) if scenario else None}
+    mode = OmegaConf.select(stored_config(path), "task.reward.mode")  # refuse before anything is built
     if mode != "shared_control":
         raise ValueError(f"{checkpoint}: not a shared-control (assistive) model: its task is {mode!r}; "
                          "use a UC-SAC or agreeability-SAC checkpoint (policies/manifest.yaml: uc_sac_*, sac_agreeability_*)")
     env, policy, cfg = load_policy(path, world, task)
     env.close()
     OmegaConf.set_struct(cfg, False)
-    cfg.randomization = OmegaConf.create(dict(randomization)) if randomization is not None else {"enabled": False}
+    if randomization is None:
+        from wcrl.evaluate_shared import conf_option
+
+        randomization = conf_option("randomization", "none")
+    cfg.randomization = randomization if isinstance(randomization, DictConfig) else OmegaConf.create(dict(randomization))
     policy.eval()
     return AssistiveModel(policy, OmegaConf.to_container(cfg, resolve=True), str(cfg.algo.name), path)
 
