@@ -12,8 +12,7 @@ drive:
   turn_done_deg: null      # a turn in place goes on until the heading error is below this (null: until below 50 deg)
   out_dir: .               # relative to the Hydra run directory
 task:
-  task:
-    reset_mode: eval
+  reset_mode: eval
 hydra:
   run:
     dir: outputs/drive/${now:%Y-%m-%d_%H-%M-%S}

@@ -15,8 +15,7 @@ planner:
   draw_episodes: 3
   out_dir: .
 task:
-  task:
-    reset_mode: eval
+  reset_mode: eval
 hydra:
   run:
     dir: outputs/planner/${baseline.name}/${world.name}/${now:%Y-%m-%d_%H-%M-%S}

@@ -30,64 +30,17 @@ its own frame buffer); others raise ``ValueError``.
 from __future__ import annotations
 
 import os
-from pathlib import Path
 
 import torch
 from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite
 
+from wcrl.eval.checkpoints import project_root, resolve_checkpoint_path  # the one resolution path; importable from here too
+
 from .transforms import ObservationAssembler
 from .users import _SeededTransform, _check_finite, reset_mask
 
 __all__ = ["AutonomousUser", "resolve_checkpoint_path", "project_root"]
-
-
-def project_root() -> Path:
-    """The folder holding the ``wcrl`` package (the repository root of a source checkout)."""
-    import wcrl
-
-    return Path(wcrl.__file__).resolve().parent.parent
-
-
-def resolve_checkpoint_path(path: str | os.PathLike, what: str = "user-model checkpoint") -> Path:
-    """An existing file for ``path``: absolute paths as given; relative ones are tried against the
-    current directory, Hydra's original working directory (when a Hydra job runs) and the project
-    root (:func:`project_root`), in that order. Raises ``CheckpointError`` naming the path and the
-    places tried."""
-    from wcrl.checkpoint import CheckpointError
-
-    p = Path(os.path.expanduser(str(path)))
-    def _dir(c: Path):
-        if c.is_dir():
-            hint = [q.name for q in sorted(c.glob("*.pt"))[:3]]
-            raise CheckpointError(f"{what} {str(c)!r} is a directory, not a checkpoint file"
-                                  + (f" (it holds {hint})" if hint else ""))
-
-    if p.is_absolute():
-        _dir(p)
-        if not p.is_file():
-            raise CheckpointError(f"{what} {str(p)!r} does not exist")
-        return p
-    bases = [Path.cwd()]
-    try:
-        from hydra.core.hydra_config import HydraConfig
-
-        if HydraConfig.initialized():
-            from hydra.utils import get_original_cwd
-
-            bases.append(Path(get_original_cwd()))
-    except Exception:  # pragma: no cover - Hydra missing or not running a job
-        pass
-    bases.append(project_root())
-    tried = []
-    for b in bases:
-        c = (b / p).resolve()
-        _dir(c)
-        if c.is_file():
-            return c
-        if str(c) not in tried:
-            tried.append(str(c))
-    raise CheckpointError(f"{what} {str(path)!r} not found (tried {tried})")
 
 
 class AutonomousUser(_SeededTransform):
@@ -106,16 +59,10 @@ class AutonomousUser(_SeededTransform):
                  obs_key: str = "user_observation", out_key: str = "user_action_clean"):
         from omegaconf import OmegaConf
 
-        from wcrl.checkpoint import CheckpointError, load_checkpoint
-        from wcrl.config import register_resolvers
-        from wcrl.models import sac_actor_critic
+        from wcrl.eval.checkpoints import load_actor, open_checkpoint
 
-        path = resolve_checkpoint_path(checkpoint)
-        from wcrl.safe_config import config_from_text
-
-        ckpt = load_checkpoint(path, ("config", "loss"), what="user-model checkpoint")
-        register_resolvers()
-        cfg = config_from_text(ckpt["config"], f"user-model checkpoint {str(path)!r}")  # data, never code
+        stored = open_checkpoint(checkpoint, "user-model checkpoint", keys=("config", "loss"))  # sealed, data never code
+        path, cfg = stored.path, stored.cfg
         sensors = OmegaConf.to_container(cfg.sensors, resolve=True) if "sensors" in cfg else {}
         entries = sensors.get("observation")
         if not entries:
@@ -124,22 +71,7 @@ class AutonomousUser(_SeededTransform):
         if history != 1:
             raise ValueError(f"user-model checkpoint {str(path)!r} was trained with sensors.history={history}; "
                              "AutonomousUser supports history 1 only")
-        prefix = "actor_network_params."
-        sd = {k[len(prefix):]: v for k, v in ckpt["loss"].items() if k.startswith(prefix)}
-        if not sd:
-            raise CheckpointError(f"user-model checkpoint {str(path)!r} has no SAC actor ({prefix}* entries); "
-                                  f"algo {ckpt.get('algo')!r}")
-        first = [v for k, v in sd.items() if k.endswith("weight") and v.dim() == 2]
-        obs_dim = int(first[0].shape[1])
-        model = OmegaConf.to_container(cfg.algo.model, resolve=True) if "algo" in cfg and "model" in cfg.algo else {}
-        actor, _ = sac_actor_critic(obs_dim, Bounded(-1.0, 1.0, shape=(2,), dtype=torch.float32),
-                                    hidden=tuple(model.get("hidden", (256, 256))), activation=model.get("activation", "relu"))
-        try:
-            actor.load_state_dict(sd)
-        except RuntimeError as exc:
-            raise CheckpointError(f"user-model checkpoint {str(path)!r}: actor weights do not fit algo.model {model}: {exc}") from exc
-        actor.eval()
-        actor.requires_grad_(False)
+        actor, obs_dim = load_actor(stored)
         super().__init__(in_keys=[], out_keys=[obs_key, out_key], seed=seed)
         # not registered: the frozen weights stay out of parameters(), state_dict() and any loss
         object.__setattr__(self, "_net", actor.module[0].module)  # obs -> (loc, scale)

@@ -9,7 +9,12 @@ the observation entries and the history length), ``physics``, ``randomization`` 
 ``task.observation`` (see :mod:`wcrl.envs.shared_control`). ``make_env(cfg, num_envs=N)``
 batches N chairs natively in one process; ``make_batched_env`` wraps unbatched envs in a
 ``SerialEnv`` or ``ParallelEnv`` (one PyBullet client per worker), seeding worker ``i`` with
-``seed + i``.
+``seed + i``. ``make_train_env(cfg, num_envs, seed)`` adds the algo's env transforms and the episode
+statistics: the env a policy is trained in (``wcrl.train``) and evaluated in (``wcrl.eval``).
+
+The task options are the ``task`` group's top-level keys (``task.crash_range``, ...; the reward is
+``task.reward``); a stored config in the older ``task.task.*`` layout is lifted on the way in
+(:func:`wcrl.config.lift_task_keys`).
 """
 from __future__ import annotations
 
@@ -23,14 +28,27 @@ from .wheelchair_env import WheelchairEnv
 
 
 def _plain(cfg: Any) -> Any:
-    try:
-        from omegaconf import DictConfig, ListConfig, OmegaConf
+    """``cfg`` as plain data, resolved, in the current layout (:func:`wcrl.config.lift_task_keys`:
+    a stored config's ``task.task.*`` becomes ``task.*``)."""
+    from omegaconf import DictConfig, ListConfig, OmegaConf
 
-        if isinstance(cfg, (DictConfig, ListConfig)):
-            return OmegaConf.to_container(cfg, resolve=True)
-    except ImportError:  # pragma: no cover
-        pass
+    from wcrl.config import lift_task_keys
+
+    if isinstance(cfg, (DictConfig, ListConfig)):
+        cfg = OmegaConf.to_container(lift_task_keys(cfg), resolve=True)
+    elif isinstance(cfg, Mapping):
+        cfg = lift_task_keys(dict(cfg))
     return cfg
+
+
+def task_options(cfg: Mapping) -> dict:
+    """The :class:`~wcrl.tasks.navigation.TaskConfig` options of a (plain) config: the ``task`` group
+    without its sub-nodes (``reward``, and shared control's ``user_model``, ``prior``, ``risk``,
+    ``observation``: :data:`wcrl.config.TASK_SUBNODES`)."""
+    from wcrl.config import TASK_SUBNODES
+
+    task = cfg.get("task", {}) or {}
+    return {k: v for k, v in dict(task).items() if k not in TASK_SUBNODES}
 
 
 def _generator_config(cfg: Mapping):
@@ -80,7 +98,7 @@ def make_base_env(cfg: Mapping, seed: int | None = None, num_envs: int | None = 
     cfg = _plain(cfg)
     world = cfg.get("world", {}) or {}
     name = world.get("name", "wst_train") if isinstance(world, Mapping) else world
-    task = dict(cfg.get("task", {}).get("task", {}) or {})
+    task = task_options(cfg)
     if isinstance(world, Mapping) and world.get("max_steps") is not None and task.get("max_steps") is None:
         task["max_steps"] = world["max_steps"]  # world=... max_steps=N overrides the world file
     sensors = cfg.get("sensors", {}) or {}
@@ -132,6 +150,32 @@ def make_env(cfg: Mapping, seed: int | None = None, num_envs: int | None = None,
     if history > 1:  # the current observation plus the past ones (Sec. 3.5.2, "+2 past")
         transforms.append(CatFrames(N=history, dim=-1, in_keys=["observation"], out_keys=["observation"]))
     return TransformedEnv(base, Compose(*transforms))
+
+
+def make_train_env(cfg: Mapping, num_envs: int | None, seed: int, worlds: Mapping | None = None) -> TransformedEnv:
+    """The env of :func:`make_env` with the algo's env transforms and episode statistics: the env a
+    policy of ``cfg`` is trained and evaluated in (``wcrl.train``, :func:`wcrl.eval.load_policy`).
+
+    ``algo.env_transforms`` is a list of Hydra ``_target_`` configs (e.g. DQN's
+    ``wcrl.envs.DiscreteActions``, the agreeability reward), instantiated afresh for each env through
+    the allowlist of :mod:`wcrl.safe_config`; missing or null is empty. Episode statistics
+    (``episode_reward``, ``step_count``) come last, so returns include reward terms the algo's
+    transforms add. ``worlds`` ({world: weight}, ``train.worlds``): see :func:`world_mix`."""
+    from omegaconf import DictConfig, OmegaConf
+    from torchrl.envs import RewardSum, StepCounter
+
+    from wcrl.safe_config import instantiate
+
+    if isinstance(worlds, DictConfig):
+        worlds = OmegaConf.to_container(worlds, resolve=True)
+    env = make_env(cfg, seed=seed, num_envs=num_envs, worlds=worlds)
+    algo = cfg.get("algo") if isinstance(cfg, Mapping) else None
+    transforms = (OmegaConf.select(cfg, "algo.env_transforms", default=None) if isinstance(cfg, DictConfig)
+                  else (algo or {}).get("env_transforms") if isinstance(algo, Mapping) else None)
+    for i, t_cfg in enumerate(transforms or []):
+        env.append_transform(instantiate(t_cfg, where=f"algo.env_transforms[{i}]"))  # allowlisted targets only
+    env.append_transform(Compose(RewardSum(in_keys=["reward"], out_keys=["episode_reward"]), StepCounter()))
+    return env
 
 
 def is_shared_control(cfg: Mapping) -> bool:

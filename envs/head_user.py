@@ -41,12 +41,13 @@ import math
 import torch
 from tensordict import TensorDictBase
 
-from .users import _prob, _UserNoise, reset_mask
+from .users import SimulatedUser, _prob, register_user, reset_mask
 
 __all__ = ["HeadControlUser"]
 
 
-class HeadControlUser(_UserNoise):
+@register_user("head_control")
+class HeadControlUser(SimulatedUser):
     """The autonomous user's intent through the head-control interface (module docstring).
 
     forward_speed: ``v`` while the head is raised, in (0, 1]. v_threshold: the intent's ``v`` above

@@ -135,6 +135,9 @@ def make_user_noise(user_cfg: Mapping, env_seed: int) -> Transform:
     tag = (NOISE_TAG, cfg_seed)
     from wcrl.safe_config import instantiate
 
+    from .users import discover
+
+    discover()  # the registered users' classes are the allowed targets (wcrl.envs.users.register_user)
     noise = instantiate(u, where="user", seed=derive_seed(env_seed, *tag))  # allowlisted _target_ only
     if not hasattr(noise, "set_seed"):
         raise TypeError(f"user model {u['_target_']} has no set_seed: it must be a seeded transform")

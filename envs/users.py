@@ -27,17 +27,25 @@ Seeding: each transform owns a ``torch.Generator`` seeded from its ``seed`` argu
 and transforms have no seeding hook), so the env's seed does not reach the transforms: call
 ``transform.set_seed(seed)`` (alias ``_set_seed``) explicitly, e.g. with the seed returned by
 ``env.set_seed(seed)``. The same seed gives the same sequence of draws.
+
+Extending (docs/extending.md): a new simulated user subclasses :class:`SimulatedUser` (the public
+base: implement ``corrupt(clean, prev)``), registers itself with :func:`register_user` and gets a
+``conf/user/<name>.yaml`` (its ``_target_``, parameters, ``name`` and ``target_divergence``). Project
+users live in ``envs/user_models/`` (one module per user, imported by :func:`discover`); the
+registry (:func:`available_users`, :func:`load_user`) is what ``wcrl.evaluate_shared``, the
+showcase and the config checks list, so no list of users needs editing.
 """
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import torch
 from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs.transforms import Transform
 
-__all__ = ["OptimalUser", "LaggyUser", "ShakyUser", "TwitchyUser", "UserPrior", "reset_mask"]
+__all__ = ["SimulatedUser", "OptimalUser", "LaggyUser", "ShakyUser", "TwitchyUser", "UserPrior", "reset_mask",
+           "register_user", "available_users", "load_user", "user_class", "discover"]
 
 
 def reset_mask(tensordict: TensorDictBase | None, batch_shape: torch.Size, device) -> torch.Tensor:
@@ -90,16 +98,32 @@ class _SeededTransform(Transform):
         return self.generator
 
 
-class _UserNoise(_SeededTransform):
-    """Base class: ``out_key = corrupt(in_key)``, with a per-env last command and reset handling."""
+class SimulatedUser(_SeededTransform):
+    """The base of every simulated user: ``user_action = corrupt(user_action_clean, previous user_action)``.
+
+    A subclass implements :meth:`corrupt` (batched: any leading batch shape, one row per env; draw
+    random numbers from :meth:`rand` / :attr:`generator` only, so the seed replays the user) and
+    takes ``seed``, ``in_key`` and ``out_key`` keyword arguments through to this constructor. The
+    base keeps the last emitted command per env, clips to [-1, 1], handles (partial) resets (the
+    envs being reset start from their fresh clean command) and declares the output spec.
+    Register the class with :func:`register_user` and give it a ``conf/user/<name>.yaml``.
+    """
 
     def __init__(self, seed: int | None = 0, in_key: str = "user_action_clean", out_key: str = "user_action"):
         super().__init__(in_keys=[in_key], out_keys=[out_key], seed=seed)
         self._prev: torch.Tensor | None = None  # last emitted command, per env
 
-    # subclasses: the corrupted command from the clean one and the previous emitted one
-    def _corrupt(self, clean: torch.Tensor, prev: torch.Tensor) -> torch.Tensor:
+    def corrupt(self, clean: torch.Tensor, prev: torch.Tensor) -> torch.Tensor:
+        """The command sent for the clean (intended) command ``clean`` [..., 2] given the previously
+        emitted one ``prev`` [..., 2] (both in [-1, 1]; the result is clipped to it)."""
         raise NotImplementedError
+
+    def _corrupt(self, clean: torch.Tensor, prev: torch.Tensor) -> torch.Tensor:
+        return self.corrupt(clean, prev)
+
+    def rand(self, shape, device=None) -> torch.Tensor:
+        """Uniform [0, 1) draws from the user's own generator."""
+        return self._rand(shape, device if device is not None else self.generator.device)
 
     def _clean(self, td: TensorDictBase) -> torch.Tensor:
         key = self.in_keys[0]
@@ -116,7 +140,7 @@ class _UserNoise(_SeededTransform):
         prev = self._prev
         if prev is None or prev.shape != clean.shape or prev.device != clean.device:
             prev = clean  # no memory yet (first step without a reset)
-        out = self._corrupt(clean, prev).clamp(-1.0, 1.0).to(clean.dtype)
+        out = self.corrupt(clean, prev).clamp(-1.0, 1.0).to(clean.dtype)
         self._prev = out.detach().clone()
         next_tensordict.set(self.out_keys[0], out)
         return next_tensordict
@@ -128,7 +152,7 @@ class _UserNoise(_SeededTransform):
         if prev is None or prev.shape != clean.shape or prev.device != clean.device:
             prev, mask = clean, torch.ones_like(mask)  # no memory: everything starts fresh
         # envs being reset: memory := fresh clean command, then one corrupted draw from it
-        fresh = self._corrupt(clean, clean).clamp(-1.0, 1.0).to(clean.dtype)
+        fresh = self.corrupt(clean, clean).clamp(-1.0, 1.0).to(clean.dtype)
         out = torch.where(mask.unsqueeze(-1), fresh, prev)
         self._prev = out.detach().clone()
         tensordict_reset.set(self.out_keys[0], out)
@@ -143,13 +167,13 @@ class _UserNoise(_SeededTransform):
         return torch.rand(shape, generator=self._gen_for(device), device=device)
 
 
-class OptimalUser(_UserNoise):
+class OptimalUser(SimulatedUser):
     """The noise-free user: ``user_action = user_action_clean`` (clipped to [-1, 1])."""
 
     def __init__(self, seed: int | None = 0, in_key: str = "user_action_clean", out_key: str = "user_action"):
         super().__init__(seed=seed, in_key=in_key, out_key=out_key)
 
-    def _corrupt(self, clean, prev):
+    def corrupt(self, clean, prev):
         return clean
 
 
@@ -160,7 +184,7 @@ def _prob(p: float, name: str) -> float:
     return p
 
 
-class LaggyUser(_UserNoise):
+class LaggyUser(SimulatedUser):
     """Algorithm 4: with probability ``p`` (one draw per env and step) repeat the previous emitted
     command, else emit the clean one. Thesis value p = 0.55 (``conf/user/laggy.yaml``)."""
 
@@ -168,12 +192,12 @@ class LaggyUser(_UserNoise):
         super().__init__(seed=seed, in_key=in_key, out_key=out_key)
         self.p = _prob(p, "LaggyUser p")
 
-    def _corrupt(self, clean, prev):
+    def corrupt(self, clean, prev):
         repeat = self._rand(clean.shape[:-1], clean.device) < self.p
         return torch.where(repeat.unsqueeze(-1), prev, clean)
 
 
-class ShakyUser(_UserNoise):
+class ShakyUser(SimulatedUser):
     """Algorithm 5: add N(0, sigma^2) independently to v and w, clip to [-1, 1]. Thesis value
     sigma = 0.6 (``conf/user/shaky.yaml``)."""
 
@@ -183,12 +207,12 @@ class ShakyUser(_UserNoise):
             raise ValueError(f"ShakyUser sigma must be >= 0, got {sigma}")
         self.sigma = float(sigma)
 
-    def _corrupt(self, clean, prev):
+    def corrupt(self, clean, prev):
         noise = torch.randn(clean.shape, generator=self._gen_for(clean.device), device=clean.device, dtype=clean.dtype)
         return (clean + self.sigma * noise).clamp(-1.0, 1.0)
 
 
-class TwitchyUser(_UserNoise):
+class TwitchyUser(SimulatedUser):
     """Algorithm 6: with probability ``p`` (one draw per env and step) replace the command by a
     uniform random action in [-1, 1]^2. Thesis value p = 0.45 (``conf/user/twitchy.yaml``)."""
 
@@ -196,10 +220,103 @@ class TwitchyUser(_UserNoise):
         super().__init__(seed=seed, in_key=in_key, out_key=out_key)
         self.p = _prob(p, "TwitchyUser p")
 
-    def _corrupt(self, clean, prev):
+    def corrupt(self, clean, prev):
         twitch = self._rand(clean.shape[:-1], clean.device) < self.p
         rand = self._rand(clean.shape, clean.device).to(clean.dtype) * 2.0 - 1.0
         return torch.where(twitch.unsqueeze(-1), rand, clean)
+
+
+_UserNoise = SimulatedUser  # the former private name (kept for imports of it)
+
+_REGISTRY: dict[str, tuple[type, dict | None]] = {}  # name -> (class, config used when there is no YAML)
+
+
+def register_user(name: str, cls: type | None = None, *, config: Mapping | None = None):
+    """Register the simulated user ``name`` (a :class:`SimulatedUser` subclass); usable as a decorator
+    (``@register_user("clumsy")``). Registering allows the class as a config ``_target_``
+    (:func:`wcrl.safe_config.register_target`: a config names only registered code). ``config``: the
+    user's settings when there is no ``conf/user/<name>.yaml`` (its ``_target_`` is added), for a user
+    defined in code only (a test, a notebook); with the YAML, the YAML wins."""
+
+    def add(c: type) -> type:
+        if not (isinstance(c, type) and issubclass(c, SimulatedUser)):
+            raise TypeError(f"register_user({name!r}): {c!r} is not a SimulatedUser subclass")
+        if not isinstance(name, str) or not name or name == "none":
+            raise ValueError(f"register_user: bad user name {name!r}")
+        from wcrl.safe_config import register_target
+
+        target = f"{c.__module__}.{c.__qualname__}"
+        register_target(target)
+        _REGISTRY[name] = (c, None if config is None else {"name": name, **dict(config), "_target_": target})
+        return c
+
+    return add if cls is None else add(cls)
+
+
+def _conf_users() -> dict:
+    from pathlib import Path
+
+    import wcrl.conf
+
+    folder = Path(wcrl.conf.__file__).parent / "user"
+    return {p.stem: p for p in sorted(folder.glob("*.yaml")) if p.stem != "none"}
+
+
+_DISCOVERED = False
+
+
+def discover() -> None:
+    """Import every module of ``wcrl.envs.user_models`` (``envs/user_models/``: one file per project
+    user, each registering itself). Code shipped with the package, never a name read from a config."""
+    global _DISCOVERED
+    if _DISCOVERED:
+        return
+    _DISCOVERED = True
+    import importlib
+    import pkgutil
+
+    from . import head_user  # noqa: F401  (registers head_control)
+    from . import user_models
+
+    for m in pkgutil.iter_modules(user_models.__path__):
+        importlib.import_module(f"{user_models.__name__}.{m.name}")
+
+
+def available_users() -> list[str]:
+    """The names of every simulated user: ``conf/user/*.yaml`` (but ``none``) and the registered ones."""
+    discover()
+    return sorted(set(_conf_users()) | set(_REGISTRY))
+
+
+def load_user(name: str):
+    """The config of the simulated user ``name`` (a DictConfig: ``_target_``, its parameters, ``name``,
+    ``target_divergence``): ``conf/user/<name>.yaml``, else the ``config`` it was registered with."""
+    from omegaconf import OmegaConf
+
+    discover()
+    known = available_users()
+    if name == "none":
+        raise ValueError(f"unknown simulated user 'none': shared control needs a user ({'|'.join(known)})")
+    path = _conf_users().get(name)
+    if path is not None:
+        return OmegaConf.load(path)
+    entry = _REGISTRY.get(name)
+    if entry is None or entry[1] is None:
+        raise ValueError(f"unknown simulated user {name!r}; expected one of {known}"
+                         + ("" if entry is None else f" ({name!r} is registered without a config: add conf/user/{name}.yaml)"))
+    return OmegaConf.create(entry[1])
+
+
+def user_class(name: str) -> type:
+    """The registered class of the simulated user ``name``."""
+    discover()
+    if name not in _REGISTRY:
+        raise ValueError(f"simulated user {name!r} is not registered; registered: {sorted(_REGISTRY)}")
+    return _REGISTRY[name][0]
+
+
+for _name, _cls in (("optimal", OptimalUser), ("laggy", LaggyUser), ("shaky", ShakyUser), ("twitchy", TwitchyUser)):
+    register_user(_name, _cls)
 
 
 class UserPrior(Transform):

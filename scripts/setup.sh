@@ -31,6 +31,18 @@ if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
 elif ! command -v roscore >/dev/null 2>&1; then
   echo "note: not root (or no apt-get) and ROS is not installed: the ROS deployment tests will be skipped"
 fi
+# Xvfb, a virtual X server, for the screenshot of the real teleop window (tests/test_teleop_assist.py,
+# scripts/teleop_screenshot.py -> docs/teleop_assist.png): as root with apt-get; without it that test skips.
+if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+  if ! command -v Xvfb >/dev/null 2>&1; then
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get install -y -qq --no-install-recommends xvfb >/dev/null 2>&1 \
+      || { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq --no-install-recommends xvfb >/dev/null; } \
+      || echo "note: installing Xvfb (xvfb) failed: the teleop screenshot test will be skipped"
+  fi
+elif ! command -v Xvfb >/dev/null 2>&1; then
+  echo "note: not root (or no apt-get) and Xvfb is not installed: the teleop screenshot test will be skipped"
+fi
 if [ -d /usr/lib/python3/dist-packages/rospy ]; then
   SITE=$(.venv/bin/python -c "import sysconfig; print(sysconfig.get_paths()['purelib'])")
   echo "/usr/lib/python3/dist-packages" > "$SITE/zz_ros_dist_packages.pth"

@@ -31,6 +31,7 @@ import torch
 from omegaconf import OmegaConf
 
 from wcrl.checkpoint import load_checkpoint, replace_dir_atomic, save_checkpoint, write_text_atomic
+from wcrl.config import lift_task_keys
 from wcrl.safe_config import config_from_text
 from wcrl.evaluate import evaluate
 from wcrl.reproduce import eval_config
@@ -68,7 +69,7 @@ def _write_shipment(dest: Path, args, ckpt: dict, last: dict) -> dict:
     # ship the weights and what rebuilds the policy; not the optimizer state (smaller file)
     shipped = {k: ckpt[k] for k in ("format", "step", "updates", "best", "loss", "algo", "config", "history")}
     save_checkpoint(shipped, dest / "policy.pt")  # sealed: a SHA-256 of the payload, checked on every load
-    cfg0 = config_from_text(ckpt["config"], "checkpoint")
+    cfg0 = lift_task_keys(config_from_text(ckpt["config"], "checkpoint"))  # the current layout (task.*)
     # the learning curve from the run's full history (the run may have been stopped before its end)
     plot_history(last["history"], dest / "learning_curve.png", f"{args.name}: {last['algo']} on {cfg0.world.name} (seed {cfg0.seed})",
                  int(cfg0.train.eval_episodes))

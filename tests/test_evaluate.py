@@ -145,17 +145,35 @@ def test_ship_policy_reevaluate_updates_only_the_evaluation(tiny_checkpoint, tmp
         ship.main(["--reevaluate", str(tmp_path / "nothing"), "--episodes", "1"])
 
 
+def _nested_layout(cfg):
+    """``cfg`` (current layout) as checkpoints before 2027-01 stored it: the task options under
+    ``task.task``, the sensor configs' interpolations naming ``task.task.overturn_deg``."""
+    from omegaconf import OmegaConf
+
+    from wcrl.config import TASK_SUBNODES
+
+    data = OmegaConf.to_container(cfg, resolve=False)
+    task = data["task"]
+    data["task"] = {"task": {k: v for k, v in task.items() if k not in TASK_SUBNODES},
+                    **{k: v for k, v in task.items() if k in TASK_SUBNODES}}
+    text = OmegaConf.to_yaml(OmegaConf.create(data)).replace("${task.overturn_deg}", "${task.task.overturn_deg}")
+    assert "${task.task.overturn_deg}" in text
+    return OmegaConf.create(text)
+
+
 def test_old_checkpoint_with_removed_start_settings_evaluates_on_any_world(tiny_checkpoint, tmp_path):
     """A checkpoint written before the start-distribution settings were removed (it stores
-    train_scenario_weights / handover_start_p / ...) loads on the unseen world by name and by
-    world.file=<path>: the removed keys are dropped (wcrl.tasks.navigation.REMOVED_TASK_KEYS)."""
+    train_scenario_weights / handover_start_p / ...) and before the task options moved from
+    ``task.task.*`` to ``task.*`` loads on the unseen world by name and by world.file=<path>: its
+    config is lifted to the current layout (wcrl.config.lift_task_keys) and the removed keys are
+    dropped (wcrl.tasks.navigation.REMOVED_TASK_KEYS)."""
     from omegaconf import OmegaConf
 
     from wcrl.checkpoint import load_checkpoint, save_checkpoint
     from wcrl.evaluate import load_policy
 
     ckpt = load_checkpoint(tiny_checkpoint)
-    cfg = OmegaConf.create(ckpt["config"])
+    cfg = _nested_layout(OmegaConf.create(ckpt["config"]))
     cfg.task.task.train_scenario_weights = {"sc1": 1, "sc2": 2}
     cfg.task.task.train_subgoal_weights = {"sc2": [4, 1, 1, 3, 1]}
     cfg.task.task.handover_start_p = 0.5
@@ -168,7 +186,8 @@ def test_old_checkpoint_with_removed_start_settings_evaluates_on_any_world(tiny_
                   compose("evaluate", ["checkpoint=x", f"world.file={load_world('wst_unseen').source}"]).world):
         env, policy, pcfg = load_policy(path, world, {"reset_mode": "eval"})
         try:
-            assert "train_scenario_weights" in pcfg.task.task  # stored, and ignored by the task
+            assert "train_scenario_weights" in pcfg.task and "task" not in pcfg.task  # lifted; stored, ignored by the task
+            assert pcfg.task.crash_range == 0.05 and pcfg.task.reward.mode == "autonomous"
             env.base_env.set_scenario("path1")
             td = env.reset()
             assert policy(td)["action"].shape[-1] == 2

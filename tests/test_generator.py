@@ -89,7 +89,7 @@ def test_stuck_ends_the_episode_with_its_penalty():
     from wcrl.config import compose
     from wcrl.envs import make_env
 
-    cfg = compose("train", ["task.task.stuck_steps=10"])
+    cfg = compose("train", ["task.stuck_steps=10"])
     env = make_env(cfg, seed=0)
     try:
         td = env.reset()

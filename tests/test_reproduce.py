@@ -336,3 +336,20 @@ def test_old_module_names_still_import():
 
     assert rs.TABLE_4_1["none"][0] == 0.93 and callable(rs.table_4_2)
     assert not (ROOT / "scripts" / "table3_4.py").exists() and not (ROOT / "scripts" / "table4.py").exists()
+
+
+def test_select_chooses_a_checkpoint_on_the_training_world(tiny_checkpoint, tmp_path):
+    """python -m wcrl.reproduce select: every candidate of a run is scored on wst_train only."""
+    import shutil
+
+    from wcrl.reproduce.__main__ import main
+
+    run = tmp_path / "run"
+    (run / "checkpoints").mkdir(parents=True)
+    for name in ("best.pt", "last.pt", "step_100.pt"):
+        shutil.copy(tiny_checkpoint, run / "checkpoints" / name)
+    out = main(["select", "--run", str(run), "--episodes", "1", "--max-steps", "20"])
+    assert [r["checkpoint"].rsplit("/", 1)[1] for r in out["rows"]] == ["best.pt", "last.pt", "step_100.pt"]
+    assert out["chosen"].endswith("best.pt")  # equal scores: the first
+    assert "| best.pt |" in (run / "select.md").read_text()
+    assert all("wst_unseen" not in p.name for p in (run / "select").iterdir())

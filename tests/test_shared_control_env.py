@@ -23,7 +23,7 @@ V_MAX, W_MAX = 0.67, 1.3
 
 
 def _cfg(world="arena", user="laggy", max_steps=30, extra=()):
-    return compose("train", ["task=shared_control", f"world={world}", f"user={user}", f"task.task.max_steps={max_steps}", *extra])
+    return compose("train", ["task=shared_control", f"world={world}", f"user={user}", f"task.max_steps={max_steps}", *extra])
 
 
 @pytest.fixture(scope="module")

@@ -93,7 +93,7 @@ def env():
     from wcrl.config import compose
     from wcrl.envs import make_env
 
-    e = make_env(compose("config", ["task.task.reset_mode=eval"]))
+    e = make_env(compose("config", ["task.reset_mode=eval"]))
     yield e
     e.close()
 

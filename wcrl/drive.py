@@ -16,17 +16,15 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 from pathlib import Path
 
 import hydra
-import numpy as np
-import torch
 from omegaconf import DictConfig, OmegaConf
 
 from wcrl.config import CONFIG_PATH, register_resolvers
 from wcrl.envs import make_env
 from wcrl.drivers import PathFollower, RandomDriver, front_slice
+from wcrl.eval import DriverPolicy, episode_metrics, run_episodes
 
 register_resolvers()
 
@@ -35,48 +33,23 @@ METRIC_COLUMNS = ["scenario", "policy", "success", "goals_reached", "n_goals", "
 
 
 def run_episode(env, scenario: str, driver) -> tuple[dict, dict]:
-    """One evaluation episode; returns (metrics row, trajectory record for the picture)."""
+    """One evaluation episode (:func:`wcrl.eval.run_episodes` with the driver as a
+    :class:`~wcrl.eval.DriverPolicy`); returns (metrics row, trajectory record for the picture)."""
     env.set_scenario(scenario)
-    td = env.reset()
     base = env.base_env
-    driver.reset()
     dt = base.sim.physics.control_period
-    poses = [td["true_pose"].numpy().copy()]
-    crashes, clearances, ret, steps, collisions = [], [], 0.0, 0, 0
     range_key = base.range_keys[0]
-    front = front_slice(range_key)
-    while True:
-        action = driver.act(td["true_pose"].numpy(), td[range_key][front].numpy())
-        td.set("action", torch.as_tensor(action, dtype=torch.float32))
-        td = env.step(td)["next"]
-        steps += 1
-        ret += float(td["reward"])
-        clearances.append(float(td["clearance"]))
-        poses.append(td["true_pose"].numpy().copy())
-        if bool(td["crash"]):
-            collisions += 1
-            crashes.append(poses[-1][:2])
-        if bool(td["done"]):
-            break
-    n_goals = len(base.task.subgoals)
-    reached = int(td["subgoal_index"])
-    if bool(td["crash"]):
-        end = "crash"
-    elif bool(td["terminated"]) and reached >= n_goals:
-        end = "success"
-    elif bool(td["terminated"]):
-        end = "overturn"
-    elif steps >= base.task.max_steps:
-        end = "max_steps"
-    else:
-        end = "stuck"
+    policy = DriverPolicy(driver, range_key, front_slice(range_key))
+    ep = run_episodes(env, policy, 1)[0]
+    m = episode_metrics(ep, dt, base.task.max_steps)
+    reached, n_goals, end = m["goals_reached"], m["n_goals"], m["end"]
     row = {
-        "scenario": scenario, "policy": type(driver).__name__, "success": reached >= n_goals,
-        "goals_reached": reached, "n_goals": n_goals, "goal_success": reached / n_goals if n_goals else math.nan,
-        "collisions": collisions, "steps": steps, "time_s": round(steps * dt, 2), "reward": round(ret, 2),
-        "mean_clearance_m": round(float(np.mean(clearances)), 3), "min_clearance_m": round(float(np.min(clearances)), 3), "end": end,
+        "scenario": scenario, "policy": type(driver).__name__, "success": m["full_success"],
+        "goals_reached": reached, "n_goals": n_goals, "goal_success": m["goal_success"],
+        "collisions": m["collisions"], "steps": m["steps"], "time_s": round(m["time_s"], 2), "reward": round(m["reward"], 2),
+        "mean_clearance_m": round(m["mean_clearance_m"], 3), "min_clearance_m": round(m["min_clearance_m"], 3), "end": end,
     }
-    traj = {"xy": np.asarray(poses), "label": f"{scenario} ({end}, {reached}/{n_goals})", "crashes": np.asarray(crashes).reshape(-1, 2)}
+    traj = {"xy": ep.path_xy, "label": f"{scenario} ({end}, {reached}/{n_goals})", "crashes": ep.crash_xy}
     return row, traj
 
 

@@ -26,12 +26,10 @@ import hydra
 import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
-from tensordict.nn import TensorDictSequential
-from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.envs.utils import ExplorationType
 
-from .checkpoint import POLICY_KEYS, load_checkpoint, load_module_state
 from .config import CONFIG_PATH, register_resolvers
-from .safe_config import config_from_text, get_builder
+from .eval import episode_metrics, load_policy as _load_policy, run_episodes as core_run_episodes, stored_config as _stored_config
 
 register_resolvers()
 
@@ -39,40 +37,10 @@ SUMMARY_COLUMNS = ["world", "scenario", "policy", "episodes", "full_success", "g
                    "time_s", "steps", "reward", "mean_clearance_m"]
 
 
-def policy_config(ckpt: dict, world: DictConfig | None = None, task_overrides: dict | None = None,
-                  source: str = "checkpoint") -> DictConfig:
-    """The training config stored in a checkpoint, with the world (and task fields) replaced.
-
-    Any world works, by name or by ``world.file=<path>``: nothing of how a policy was trained (its
-    training worlds, ``train.worlds``) is needed to evaluate it, and the start-distribution settings of
-    older checkpoints are dropped on load (``wcrl.tasks.navigation.REMOVED_TASK_KEYS``)."""
-    cfg = config_from_text(ckpt["config"], source)  # data, never code: allowlisted _target_ / builder only
-    OmegaConf.set_struct(cfg, False)
-    if world is not None:
-        cfg.world = world
-    if OmegaConf.select(cfg, "train.worlds") is not None:
-        cfg.train.worlds = None  # evaluation runs in the given world only
-    for k, v in (task_overrides or {}).items():
-        cfg.task.task[k] = v
-    return cfg
-
-
 def load_policy(checkpoint: str | Path, world: DictConfig | None = None, task_overrides: dict | None = None, num_envs=None):
-    """(env, policy, cfg) for a checkpoint: the env built as in training, the policy with its weights."""
-    from .train import make_train_env
-
-    ckpt = load_checkpoint(checkpoint, POLICY_KEYS)
-    cfg = policy_config(ckpt, world, task_overrides, source=f"checkpoint {str(checkpoint)!r}")
-    builder = get_builder(cfg.algo.builder)
-    env = make_train_env(cfg, num_envs, int(cfg.seed))
-    try:
-        parts = builder(cfg.algo, env)
-        load_module_state(parts.loss, ckpt["loss"], checkpoint)
-    except BaseException:
-        env.close()
-        raise
-    parts.eval_policy.eval()
-    return env, parts.eval_policy, cfg
+    """(env, policy, cfg) for a checkpoint: the env built as in training, the policy with its weights
+    (:func:`wcrl.eval.load_policy`, the one loading path)."""
+    return _load_policy(checkpoint, world, task_overrides, num_envs)
 
 
 def decision_latency(policy, env, samples: int = 1000) -> dict[str, float]:
@@ -90,55 +58,26 @@ def decision_latency(policy, env, samples: int = 1000) -> dict[str, float]:
 
 
 def run_episodes(env, policy, scenario: str, episodes: int, deterministic: bool) -> list[dict]:
+    """``episodes`` episodes of ``scenario`` from its start (:func:`wcrl.eval.run_episodes`); one row per
+    episode with :func:`wcrl.eval.episode_metrics` (float32 reductions, as the tables always had)."""
     env.base_env.set_scenario(scenario)
     dt = env.base_env.sim.physics.control_period
     max_steps = env.base_env.task.max_steps
-    rows = []
     etype = ExplorationType.DETERMINISTIC if deterministic else ExplorationType.RANDOM
-    with set_exploration_type(etype), torch.no_grad():
-        for ep in range(episodes):
-            td = env.rollout(max_steps, policy, break_when_any_done=True)
-            nxt = td["next"]
-            n_goals = len(env.base_env.task.subgoals)
-            reached = int(nxt["subgoal_index"][-1])
-            crashed = bool(nxt["crash"][-1])
-            success = reached >= n_goals and not crashed
-            rows.append({
-                "scenario": scenario, "episode": ep, "success": success, "goals_reached": reached, "n_goals": n_goals,
-                "collisions": int(nxt["crash"].sum()), "steps": td.shape[-1], "time_s": td.shape[-1] * dt,
-                "reward": float(nxt["reward"].sum()), "mean_clearance_m": float(nxt["clearance"].mean()),
-                "safety_stops": int(td["safety_stop"].sum()) if "safety_stop" in td.keys() else 0,
-                "xy": nxt["true_pose"][:, :2].numpy(), "crash_xy": nxt["true_pose"][nxt["crash"].squeeze(-1), :2].numpy(),
-                # per step, after it: (x, y, yaw), nearest range reading, subgoals reached so far
-                "trace": {"pose": nxt["true_pose"].numpy(), "clearance": nxt["clearance"].reshape(-1).numpy(),
-                          "subgoal_index": nxt["subgoal_index"].reshape(-1).numpy()},
-            })
+    rows = []
+    for ep in core_run_episodes(env, policy, episodes, max_steps=max_steps, exploration=etype):
+        m = episode_metrics(ep, dt, max_steps, precision="float32")
+        nxt = ep.next
+        rows.append({
+            "scenario": scenario, "episode": ep.index, "success": m["full_success"], "goals_reached": m["goals_reached"],
+            "n_goals": m["n_goals"], "collisions": m["collisions"], "steps": m["steps"], "time_s": m["time_s"],
+            "reward": m["reward"], "mean_clearance_m": m["mean_clearance_m"], "safety_stops": m["safety_stops"],
+            "xy": ep.xy, "crash_xy": ep.crash_xy,
+            # per step, after it: (x, y, yaw), nearest range reading, subgoals reached so far
+            "trace": {"pose": nxt["true_pose"].numpy(), "clearance": nxt["clearance"].reshape(-1).numpy(),
+                      "subgoal_index": nxt["subgoal_index"].reshape(-1).numpy()},
+        })
     return rows
-
-
-def run_segment(env, policy, k: int, max_steps: int) -> tuple[str, np.ndarray]:
-    """One episode from ``env.reset()`` until subgoal ``k`` is reached ("reached"), the chair crashes
-    ("crash") or neither within ``max_steps`` / the episode's end ("other"); returns that outcome and
-    the chair's (x, y) at every step. Exploration as set by the caller (``set_exploration_type``).
-    The per-segment diagnostics (scripts/segment_success.py, scripts/handover_states.py) use it."""
-    td = env.reset()
-    out = "other"
-    xy = [td["true_pose"][:2].numpy().copy()]
-    with torch.no_grad():
-        for _ in range(max_steps):
-            td = env.step(policy(td))
-            nxt = td["next"]
-            xy.append(nxt["true_pose"][:2].numpy().copy())
-            if int(nxt["subgoal_index"]) > k:
-                out = "reached"
-                break
-            if bool(nxt["crash"]):
-                out = "crash"
-                break
-            if bool(nxt["done"]):
-                break
-            td = env.step_mdp(td)
-    return out, np.asarray(xy)
 
 
 def summarise(rows: list[dict], world: str, policy_name: str) -> dict:
@@ -185,9 +124,8 @@ def eval_task_overrides(e: DictConfig | None = None) -> dict:
 
 
 def stored_config(checkpoint: str | Path) -> DictConfig:
-    """The training config stored in ``checkpoint`` (verified, allowlist-checked), nothing built."""
-    ckpt = load_checkpoint(checkpoint, POLICY_KEYS)
-    return config_from_text(ckpt["config"], f"checkpoint {str(checkpoint)!r}")
+    """The training config stored in ``checkpoint`` (verified, allowlist-checked, current layout), nothing built."""
+    return _stored_config(checkpoint)
 
 
 def refuse_shared_control(checkpoint: str | Path) -> None:
@@ -214,9 +152,8 @@ def evaluate(cfg: DictConfig, out_dir: Path) -> dict:
         key = base.range_keys[0]
         r = base.sim.robot
         policy = SafetyFilter(base.sim.layouts[key], r.max_linear_speed, r.max_angular_speed, float(e.safety_range), key,
-                              robot=r, horizon=float(e.get("safety_horizon", 0.5)),
-                              stop_clearance=float(e.get("safety_stop_clearance", 0.08)),
-                              policy=policy, resamples=int(e.get("safety_resamples", 10)))
+                              robot=r, horizon=float(e.safety_horizon), stop_clearance=float(e.safety_stop_clearance),
+                              policy=policy, resamples=int(e.safety_resamples))  # conf/evaluate.yaml
         name += "(safe)"
     world = env.base_env.world
     names = list(e.scenarios) if e.scenarios else [s.name for s in world.scenarios if s.train]

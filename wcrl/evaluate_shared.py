@@ -36,20 +36,44 @@ from __future__ import annotations
 import csv
 import json
 from pathlib import Path
+from collections.abc import Sequence
 from typing import Iterable
 
 import hydra
 import numpy as np
-import torch
 from omegaconf import DictConfig, OmegaConf
-from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.envs.utils import ExplorationType
 
-from .checkpoint import load_checkpoint
 from .config import CONFIG_PATH, register_resolvers
+from .eval import episode_metrics, load_policy, run_episodes as core_run_episodes
 
 register_resolvers()
 
-USERS = ("optimal", "shaky", "laggy", "twitchy")
+
+class _UserNames(Sequence):
+    """A live view of :func:`wcrl.envs.users.available_users` (``in`` checks, ``list()``, messages)."""
+
+    @staticmethod
+    def _names() -> list[str]:
+        from .envs.users import available_users
+
+        return available_users()
+
+    def __getitem__(self, i):
+        return self._names()[i]
+
+    def __len__(self) -> int:
+        return len(self._names())
+
+    def __contains__(self, name) -> bool:
+        return name in self._names()
+
+    def __repr__(self) -> str:
+        return repr(self._names())
+
+
+#: every simulated user: conf/user/*.yaml and the registered ones (wcrl.envs.users.register_user)
+USERS = _UserNames()
 COLUMNS = ["assist", "user", "episodes", "success_rate", "crash_rate", "step_ratio", "steps", "clearance_m", "time_s",
            "episode_time_s", "agreeability", "reward", "full_success"]
 
@@ -66,17 +90,15 @@ def conf_option(group: str, name: str) -> DictConfig:
 
 
 def load_user_config(name: str) -> DictConfig:
-    """``conf/user/<name>.yaml`` (a simulated user model) as a DictConfig."""
-    if name == "none":
-        raise ValueError("unknown simulated user 'none': shared control needs a user (optimal|shaky|laggy|twitchy)")
-    try:
-        return conf_option("user", name)
-    except ValueError as exc:
-        raise ValueError(f"unknown simulated user {name!r}; {str(exc).split('; ', 1)[1]}") from None
+    """The simulated user ``name`` as a DictConfig (``conf/user/<name>.yaml`` or a registered user:
+    :func:`wcrl.envs.users.load_user`)."""
+    from .envs.users import load_user
+
+    return load_user(name)
 
 
 def _eval_task(cfg: DictConfig, e: DictConfig) -> None:
-    t = cfg.task.task
+    t = cfg.task
     t.reset_mode = "eval"
     t.scenario = str(e.scenario)
     t.eval_start_jitter = float(e.start_jitter)
@@ -103,35 +125,17 @@ def build(cfg: DictConfig, user, num_envs: int, seed: int):
         return env, user_passthrough_policy(), "none"
     if str(cfg.assist) in DLAFF_ASSISTS:
         return _build_dlaff(cfg, user, num_envs, seed)
-    from .train import make_train_env
 
-    from wcrl.envs.autonomous_user import resolve_checkpoint_path
+    def configure(pcfg: DictConfig) -> None:  # the evaluated user, its intent model, no randomisation
+        pcfg.user = user
+        if OmegaConf.select(cfg, "task.user_model") is not None:  # the evaluated user's intent model
+            pcfg.task.user_model = cfg.task.user_model
+        pcfg.randomization = cfg.randomization
+        _eval_task(pcfg, e)
 
-    from .checkpoint import POLICY_KEYS, load_module_state
-    from .safe_config import config_from_text, get_builder
-
-    path = resolve_checkpoint_path(cfg.assist, "assistive-model checkpoint")
-    ckpt = load_checkpoint(path, POLICY_KEYS, what="assistive-model checkpoint")
-    pcfg = config_from_text(ckpt["config"], f"assistive-model checkpoint {str(path)!r}")  # data, never code
-    OmegaConf.set_struct(pcfg, False)
-    if OmegaConf.select(pcfg, "task.reward.mode") != "shared_control":
-        raise ValueError(f"{cfg.assist}: not a shared-control model (its task is {OmegaConf.select(pcfg, 'task.reward.mode')!r})")
-    pcfg.world = cfg.world
-    pcfg.user = user
-    if OmegaConf.select(cfg, "task.user_model") is not None:  # the evaluated user's intent model
-        pcfg.task.user_model = cfg.task.user_model
-    pcfg.randomization = cfg.randomization
-    _eval_task(pcfg, e)
-    builder = get_builder(pcfg.algo.builder)
-    env = make_train_env(pcfg, num_envs, seed)
-    try:
-        parts = builder(pcfg.algo, env)
-        load_module_state(parts.loss, ckpt["loss"], path)
-    except BaseException:
-        env.close()
-        raise
-    parts.eval_policy.eval()
-    return env, parts.eval_policy, str(pcfg.algo.name)
+    env, policy, pcfg = load_policy(str(cfg.assist), cfg.world, num_envs=num_envs, seed=seed,
+                                    what="assistive-model checkpoint", require_mode="shared_control", configure=configure)
+    return env, policy, str(pcfg.algo.name)
 
 
 DLAFF_ASSISTS = ("dlaff_sonar", "dlaff_lidar")
@@ -159,61 +163,47 @@ def _build_dlaff(cfg: DictConfig, user: DictConfig, num_envs: int, seed: int):
 
 
 def run_episodes(env, policy, episodes: int, deterministic: bool, k: float, keep_xy: int = 1) -> list[dict]:
-    """``episodes`` episodes over the env's chairs (batched, partial resets); one row per episode."""
+    """``episodes`` episodes over the env's chairs (batched, partial resets: :func:`wcrl.eval.run_episodes`);
+    one row per episode (:func:`wcrl.eval.episode_metrics`, agreeability with ``k``); the trajectories
+    of the first ``keep_xy`` episodes."""
     base = env.base_env
-    n = base.num_envs
     max_steps = base.task.max_steps
     dt = base.sim.physics.control_period
-    acc = [_fresh() for _ in range(n)]
-    rows: list[dict] = []
     etype = ExplorationType.DETERMINISTIC if deterministic else ExplorationType.RANDOM
-    with set_exploration_type(etype), torch.no_grad():
-        td = env.reset()
-        while len(rows) < episodes:
-            td = policy(td)
-            td, root = env.step_and_maybe_reset(td)
-            nxt = td["next"]
-            a = td["action"].reshape(n, -1)
-            ah = td["user_action"].reshape(n, -1)
-            psi = torch.exp(-k * (ah - a).norm(dim=-1)).tolist()
-            clear = nxt["clearance"].reshape(n).tolist()
-            rew = nxt["reward"].reshape(n).tolist()
-            xy = nxt["true_pose"].reshape(n, 3)[:, :2].numpy()
-            crash = nxt["crash"].reshape(n).tolist()
-            sub = nxt["subgoal_index"].reshape(n).tolist()
-            done = nxt["done"].reshape(n).tolist()
-            for i in range(n):
-                s = acc[i]
-                s["steps"] += 1
-                s["psi"] += psi[i]
-                s["clear"] += clear[i]
-                s["reward"] += rew[i]
-                if len(rows) < keep_xy:
-                    s["xy"].append(xy[i].copy())
-                    if crash[i]:
-                        s["crash_xy"].append(xy[i].copy())
-                if done[i]:
-                    n_goals = len(base.tasks[i].subgoals)
-                    if len(rows) < episodes:
-                        rows.append(_row(len(rows), s, int(sub[i]), n_goals, bool(crash[i]), max_steps, dt))
-                    acc[i] = _fresh()
-            td = root
+    rows = []
+    for ep in core_run_episodes(env, policy, episodes, exploration=etype):
+        m = episode_metrics(ep, dt, max_steps, precision="float64", agreeability_k=k)
+        keep = ep.index < keep_xy
+        rows.append(_shared_row(ep.index, m, ep.xy if keep else None, ep.crash_xy if keep else None))
     return rows
 
 
+def _shared_row(ep: int, m: dict, xy=None, crash_xy=None) -> dict:
+    """The row of one episode in ``shared_episodes.csv``'s columns, from :func:`wcrl.eval.episode_metrics`."""
+    return {
+        "episode": ep, "goals_reached": m["goals_reached"], "n_goals": m["n_goals"], "success_rate": m["goal_success"],
+        "full_success": m["full_success"], "crash": m["crash"], "steps": m["steps"], "step_ratio": m["step_ratio"],
+        "time_s": m["time_s"], "clearance_m": m["mean_clearance_m"], "agreeability": m["agreeability"],
+        "reward": m["reward"],
+        "xy": np.zeros((0, 2), np.float32) if xy is None else np.asarray(xy).reshape(-1, 2),
+        "crash_xy": np.zeros((0, 2), np.float32) if crash_xy is None else np.asarray(crash_xy).reshape(-1, 2),
+    }
+
+
 def _fresh() -> dict:
+    """Running sums of one episode (for building rows by hand: tests/test_evaluate_shared.py)."""
     return {"steps": 0, "psi": 0.0, "clear": 0.0, "reward": 0.0, "xy": [], "crash_xy": []}
 
 
 def _row(ep: int, s: dict, reached: int, n_goals: int, crashed: bool, max_steps: int, dt: float) -> dict:
+    """The row of an episode given by its running sums :func:`_fresh` (the metric set of
+    :func:`wcrl.eval.episode_metrics`, from sums)."""
     steps = s["steps"]
-    return {
-        "episode": ep, "goals_reached": reached, "n_goals": n_goals, "success_rate": reached / n_goals,
-        "full_success": reached >= n_goals and not crashed, "crash": crashed, "steps": steps,
-        "step_ratio": steps / max_steps, "time_s": steps * dt, "clearance_m": s["clear"] / steps,
-        "agreeability": s["psi"] / steps, "reward": s["reward"],
-        "xy": np.asarray(s["xy"]).reshape(-1, 2), "crash_xy": np.asarray(s["crash_xy"]).reshape(-1, 2),
-    }
+    m = {"goals_reached": reached, "n_goals": n_goals, "goal_success": reached / n_goals,
+         "full_success": reached >= n_goals and not crashed, "crash": crashed, "steps": steps,
+         "step_ratio": steps / max_steps, "time_s": steps * dt, "mean_clearance_m": s["clear"] / steps,
+         "agreeability": s["psi"] / steps, "reward": s["reward"]}
+    return _shared_row(ep, m, s["xy"], s["crash_xy"])
 
 
 def summarise(rows: list[dict], assist: str, user: str) -> dict:

@@ -263,6 +263,10 @@ def _num(x: float, digits: int = 3) -> str:
     return "-" if x is None or math.isnan(x) else f"{x:.{digits}f}"
 
 
+def _pct(x: float) -> str:
+    return "-" if math.isnan(x) else f"{x:+.1f} %"
+
+
 def _p(p: float) -> str:
     if math.isnan(p):
         return "-"
@@ -289,7 +293,7 @@ def markdown(rep: dict, header: str | None = None) -> str:
         t_off, t_on = th.get(key, ((None, None), (None, None)))
         lines.append(f"| {label} | {_ms(m['off_mean'], m['off_sd'], dg)} | {_ms(m['on_mean'], m['on_sd'], dg)} | "
                      f"{_ms(t_off[0], t_off[1], dg)} | {_ms(t_on[0], t_on[1], dg)} | {_ms(m['diff_mean'], m['diff_sd'], dg)} | "
-                     f"{'-' if math.isnan(m['change_pct']) else f'{m['change_pct']:+.1f} %'} | {_num(m['wilcoxon_w'], 1)} | "
+                     f"{_pct(m['change_pct'])} | {_num(m['wilcoxon_w'], 1)} | "
                      f"{_p(m['p_value'])} | {_num(m['rank_biserial'], 2)} | {_num(m['cohens_dz'], 2)} | {m['n']} |")
     notes = [f"{label}: {rep['metrics'][key]['note']}" for key, label, *_ in METRICS if rep["metrics"][key]["note"]]
     if notes:
@@ -301,7 +305,7 @@ def markdown(rep: dict, header: str | None = None) -> str:
         ch = ((p["time_s_on"] - p["time_s_off"]) / p["time_s_off"] * 100
               if not (math.isnan(p["time_s_on"]) or math.isnan(p["time_s_off"])) and p["time_s_off"] else math.nan)
         lines.append(f"| {p['participant']} | {p['order']} | {p['collisions_off']:.0f} / {p['collisions_on']:.0f} | "
-                     f"{_num(p['time_s_off'], 1)} / {_num(p['time_s_on'], 1)} | {'-' if math.isnan(ch) else f'{ch:+.1f}'} | "
+                     f"{_num(p['time_s_off'], 1)} / {_num(p['time_s_on'], 1)} | {_num(ch, 1)} | "
                      f"{p['clearance_cm_off']:.1f} / {p['clearance_cm_on']:.1f} | {p['agreeability_off']:.2f} / "
                      f"{p['agreeability_on']:.2f} | {p['progress_off']:.2f} / {p['progress_on']:.2f} |")
     lines += ["", "Order: A = assisted, B = unassisted, in the order driven (wcrl.deploy.trial.assistance_order)."]
@@ -422,7 +426,7 @@ def simulate_cohort(runs_dir: str | Path, *, study: str = "head", user: str | No
     return info
 
 
-def _cohort_header(folder: Path, command: str | None) -> str | None:
+def _cohort_header(folder: Path) -> str | None:
     f = _runs_folder(folder) / "cohort.json"
     if not f.is_file():
         return None
@@ -433,8 +437,8 @@ def _cohort_header(folder: Path, command: str | None) -> str | None:
             f"{c['world']}/{c['scenario']}, each run at most {c['max_time_s']:g} s of simulated time (a collision does "
             f"not end a run), assisted by `{model}` ({c['algo']}, deterministic); {c['steps']} control steps in all, "
             f"{c['wall_s']:g} s of wall time.")
-    if command:
-        text += f"\n\nMade by `{command}`."
+    if c.get("command"):
+        text += f"\n\nMade by `{c['command']}`."
     return text
 
 
@@ -455,7 +459,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--runs-dir", default=None, help="--simulate: the trial folder to write (default outputs/study/sim_<study>)")
     args = ap.parse_args(argv)
-    command = None
     try:
         if args.simulate:
             runs = Path(args.runs_dir or args.runs or f"outputs/study/sim_{args.study}")
@@ -463,15 +466,16 @@ def main(argv: Sequence[str] | None = None) -> int:
                 raise ValueError(f"{runs}/runs already holds runs: give a fresh --runs-dir")
             info = simulate_cohort(runs, study=args.study, user=args.user, participants=args.participants, assist=args.assist,
                                    world=args.world, scenario=args.scenario, max_time_s=args.max_time_s, seed=args.seed)
+            info["command"] = "python -m wcrl.study " + " ".join(argv if argv is not None else sys.argv[1:])
+            (runs / "cohort.json").write_text(json.dumps(info, indent=2))
             print(json.dumps(info), flush=True)
-            command = "python -m wcrl.study " + " ".join(argv if argv is not None else sys.argv[1:])
         elif args.runs is None:
             ap.error("give --runs <trial folder> (or --simulate)")
         else:
             runs = Path(args.runs)
         recs = load_study(runs)
         rep = study_report(recs, args.kind)
-        path = write_report(rep, Path(args.out) if args.out else _runs_folder(runs), _cohort_header(runs, command))
+        path = write_report(rep, Path(args.out) if args.out else _runs_folder(runs), _cohort_header(runs))
     except (ValueError, FileNotFoundError) as exc:
         print(f"wcrl study: {exc}", file=sys.stderr)
         return 2

@@ -33,35 +33,18 @@ import torch
 from omegaconf import DictConfig, OmegaConf, open_dict
 from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, ReplayBuffer
-from torchrl.envs import Compose, RewardSum, StepCounter
-from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.envs.utils import ExplorationType, set_exploration_type  # noqa: F401
 
 from .algos import AlgoParts, param_groups
 from .checkpoint import (FORMAT as CHECKPOINT_FORMAT, CheckpointError, clean_temp_files, load_buffer, load_checkpoint,
                          load_module_state, remove_stale_buffers, rng_state, save_buffer, save_checkpoint, set_rng_state)
 from .config import CONFIG_PATH, register_resolvers
+from .envs.factory import make_train_env  # noqa: F401  (re-export: the env factory owns it)
 from .safe_config import get_builder, get_class as safe_get_class, instantiate as safe_instantiate
 
 register_resolvers()
 
 FORMAT = CHECKPOINT_FORMAT  # sealed checkpoints (wcrl.checkpoint: SHA-256 of the payload)
-
-
-def make_train_env(cfg: DictConfig, num_envs: int | None, seed: int, worlds=None):
-    """The env of :func:`wcrl.envs.make_env` with episode statistics, then the algo's env transforms:
-    ``algo.env_transforms`` is a list of Hydra ``_target_`` configs (e.g. DQN's
-    ``wcrl.envs.DiscreteActions``, the agreeability reward), instantiated afresh for each env;
-    missing or null is empty. Episode statistics (``episode_reward``, ``step_count``) come last."""
-    from wcrl.envs import make_env
-
-    if isinstance(worlds, DictConfig):
-        worlds = OmegaConf.to_container(worlds, resolve=True)
-    env = make_env(cfg, seed=seed, num_envs=num_envs, worlds=worlds)
-    for i, t_cfg in enumerate(OmegaConf.select(cfg, "algo.env_transforms", default=None) or []):
-        env.append_transform(safe_instantiate(t_cfg, where=f"algo.env_transforms[{i}]"))  # allowlisted targets only
-    # after the algo's transforms, so episode returns include reward terms they add (agreeability)
-    env.append_transform(Compose(RewardSum(in_keys=["reward"], out_keys=["episode_reward"]), StepCounter()))
-    return env
 
 
 def seeded_transforms(env) -> list:
@@ -72,31 +55,27 @@ def seeded_transforms(env) -> list:
 
 
 def evaluate_policy(env, policy, episodes: int, seed: int, scenarios: list[str] | None = None) -> dict[str, float]:
-    """Mean return, success (all subgoals reached) and crash rate of ``episodes`` deterministic runs.
+    """Mean return, success (all subgoals reached, no crash) and crash rate of ``episodes``
+    deterministic runs (:func:`wcrl.eval.run_episodes`, :func:`wcrl.eval.episode_metrics`).
 
     ``scenarios``: run these whole scenarios from their starts, in turn (episode i runs
     ``scenarios[i % len]``; the env must reset in ``eval`` mode); None: whatever the env's resets give."""
+    from .eval import episode_metrics, run_episodes
+
     env.set_seed(seed)
-    returns, successes, crashes, lengths = [], [], [], []
+    base = env.base_env
+    pick = (lambda i: base.set_scenario(scenarios[i % len(scenarios)])) if scenarios else None
+    eps = run_episodes(env, policy, episodes, max_steps=base.task.max_steps, before_episode=pick,
+                       exploration=ExplorationType.DETERMINISTIC)
+    dt = base.sim.physics.control_period
+    ms = [episode_metrics(ep, dt, base.task.max_steps, precision="float32") for ep in eps]
+    out = {"return": float(np.mean([m["reward"] for m in ms])), "success": float(np.mean([float(m["full_success"]) for m in ms])),
+           "crash": float(np.mean([float(m["crash"]) for m in ms])), "length": float(np.mean([m["steps"] for m in ms]))}
     per_scenario: dict[str, list[tuple[float, float]]] = {}
-    max_steps = env.base_env.task.max_steps
-    with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
-        for i in range(episodes):
-            if scenarios:
-                env.base_env.set_scenario(scenarios[i % len(scenarios)])
-            td = env.rollout(max_steps, policy, break_when_any_done=True)
-            nxt = td["next"]
-            returns.append(float(nxt["reward"].sum()))
-            last = nxt[-1]
-            crashes.append(float(last["crash"].any()))
-            n_goals = len(env.base_env.task.subgoals)
-            reached = int(last["subgoal_index"])
-            successes.append(float(bool(last["terminated"].any()) and not bool(last["crash"].any()) and reached >= n_goals))
-            lengths.append(td.shape[-1])
-            if scenarios:
-                per_scenario.setdefault(scenarios[i % len(scenarios)], []).append((successes[-1], min(reached, n_goals) / n_goals))
-    out = {"return": float(np.mean(returns)), "success": float(np.mean(successes)), "crash": float(np.mean(crashes)),
-           "length": float(np.mean(lengths))}
+    for i, m in enumerate(ms):
+        if scenarios:
+            per_scenario.setdefault(scenarios[i % len(scenarios)], []).append(
+                (float(m["full_success"]), min(m["goals_reached"], m["n_goals"]) / m["n_goals"]))
     for name, rows in per_scenario.items():  # with scenarios: full and goal success of each
         out[f"success_{name}"] = float(np.mean([r[0] for r in rows]))
         out[f"goals_{name}"] = float(np.mean([r[1] for r in rows]))
@@ -135,9 +114,9 @@ def eval_env_config(cfg: DictConfig) -> DictConfig:
         raise ValueError(f"train.eval_scenarios must be a list of scenario names, got {names!r}")
     out = copy.deepcopy(cfg)
     with open_dict(out):
-        out.task.task.reset_mode = "eval"
-        out.task.task.eval_start_jitter = float(OmegaConf.select(cfg, "train.eval_start_jitter", default=0.1))
-        out.task.task.eval_yaw_jitter_deg = float(OmegaConf.select(cfg, "train.eval_yaw_jitter_deg", default=5.0))
+        out.task.reset_mode = "eval"
+        out.task.eval_start_jitter = float(cfg.train.eval_start_jitter)  # conf/train/default.yaml: 0.1 m
+        out.task.eval_yaw_jitter_deg = float(cfg.train.eval_yaw_jitter_deg)  # 5 deg
     return out
 
 
@@ -151,9 +130,7 @@ def world_eval_config(cfg: DictConfig, world: str) -> DictConfig:
         out.world = {"name": "procedural", "file": None, "max_steps": None, "generator": _generator_config(cfg).to_dict()}
     else:
         out.world = {"name": world, "file": None, "max_steps": None}
-    out.task.task.reset_mode = "train"
-    out.task.task.train_scenario_weights = None
-    out.task.task.train_subgoal_weights = None
+    out.task.reset_mode = "train"
     return out
 
 
@@ -194,6 +171,14 @@ class Trainer:
         if precision not in MATMUL_PRECISIONS:
             raise ValueError(f"unknown train.matmul_precision {precision!r}; expected one of {MATMUL_PRECISIONS}")
         torch.set_float32_matmul_precision(precision)
+        from .collection import collector_workers, resolve_device
+
+        # train.device: where the networks, optimizers and replay storage live; train.collector: how the
+        # env is stepped (wcrl.collection); both checked before anything is built
+        self.device = resolve_device(t.get("device", "auto"))
+        self.collector_mode = str(t.get("collector", "sync"))
+        collector_workers(self.collector_mode, int(t.num_envs), t.get("collector_workers"))
+        self.update_credit = 0.0  # async / multi: the fraction of an update carried to the next batch
         seed = int(cfg.seed)
         torch.manual_seed(seed)
         np.random.seed(seed)
@@ -230,12 +215,17 @@ class Trainer:
             raise
         self.parts: AlgoParts = builder(cfg.algo, self.env)
         self.loss = self.parts.loss
+        if self.device.type != "cpu":  # built on the CPU (same initial weights), then moved, before the optimizers
+            self.loss.to(self.device)
+            for module in (self.parts.policy, self.parts.eval_policy):  # parts outside the loss (DQN's epsilon)
+                module.to(self.device)
+        self._eval_mirror = None  # the CPU copy of the evaluation policy (a GPU learner)
         lr = cfg.algo.lr
         self.optimizers = {
             name: torch.optim.Adam(params, lr=float(lr[name] if isinstance(lr, DictConfig) else lr), fused=bool(t.get("fused_optimizer", False)))
             for name, params in param_groups(self.loss).items()
         }
-        self.buffer = ReplayBuffer(storage=LazyTensorStorage(int(t.buffer_size)), batch_size=int(t.batch_size))
+        self.buffer = ReplayBuffer(storage=LazyTensorStorage(int(t.buffer_size), device=self.device), batch_size=int(t.batch_size))
         self.step = 0
         self.updates = 0
         self.best = -math.inf  # the eval return of best.pt
@@ -247,7 +237,7 @@ class Trainer:
 
     # ------------------------------------------------------------------ checkpoints
     def state(self) -> dict:
-        return {
+        out = {
             "format": FORMAT,
             "step": self.step,
             "updates": self.updates,
@@ -263,7 +253,17 @@ class Trainer:
             "updater_counter": int(getattr(self.parts.target_updater, "counter", 0)),
             "algo": self.cfg.algo.name,
             "config": OmegaConf.to_yaml(self.cfg),
+            # wcrl.collection: async / multi keep the env generators in their workers (env_rng is then the
+            # unused training-process env's) and carry a fraction of an update between batches
+            "collector": self.collector_mode,
+            "update_credit": float(self.update_credit),
         }
+        if self.device.type != "cpu":  # checkpoints hold CPU tensors whatever the device
+            from torch.utils._pytree import tree_map
+
+            out = tree_map(lambda v: v.detach().cpu() if isinstance(v, torch.Tensor) else v, out)
+            out["cuda_rng"] = torch.cuda.get_rng_state(self.device)
+        return out
 
     RESUME_KEYS = ("step", "updates", "best", "loss", "optimizers", "rng", "env_rng", "history", "algo")
 
@@ -296,6 +296,15 @@ class Trainer:
         if "updater_counter" in ckpt and hasattr(self.parts.target_updater, "counter"):
             self.parts.target_updater.counter = int(ckpt["updater_counter"])  # HardUpdate's interval phase
         set_rng_state(ckpt["rng"])
+        self.update_credit = float(ckpt.get("update_credit", 0.0))
+        if self.device.type == "cuda" and isinstance(ckpt.get("cuda_rng"), torch.Tensor):
+            torch.cuda.set_rng_state(ckpt["cuda_rng"], self.device)
+        if ckpt.get("collector", "sync") != "sync":
+            # the env generators lived in the collector's workers: this session's env starts from a seed of its own
+            from .collection import worker_seed
+
+            self.env.set_seed(worker_seed(int(self.cfg.seed), self.step, 0))
+            return
         for sim, st in zip(self.env.base_env.sims, ckpt["env_rng"]):
             sim.rng.bit_generator.state = st
         for t, st in zip(seeded_transforms(self.env), ckpt.get("transform_rng", [])):
@@ -350,7 +359,20 @@ class Trainer:
             o.step()
         self.parts.target_updater.step()
         self.updates += 1
-        return {k: float(v.detach()) for k, v in losses.items() if _is_loss(k) or k in ("alpha", "entropy", "kl")}
+        # detached tensors, read (float) only when logged: on a GPU a float per update would wait for each one
+        return {k: v.detach() for k, v in losses.items() if _is_loss(k) or k in ("alpha", "entropy", "kl")}
+
+    def _eval_policy(self):
+        """The evaluation policy, on the CPU with the simulator: the learner's own on a CPU run, else a CPU
+        mirror refreshed from it."""
+        if self.device.type == "cpu":
+            return self.parts.eval_policy
+        from tensordict import TensorDict
+
+        if self._eval_mirror is None:
+            self._eval_mirror = copy.deepcopy(self.parts.eval_policy).to("cpu")
+        TensorDict.from_module(self._eval_mirror).data.update_(TensorDict.from_module(self.parts.eval_policy).data)
+        return self._eval_mirror
 
     def run(self) -> dict:
         t = self.cfg.train
@@ -364,10 +386,29 @@ class Trainer:
         frames = max(n_envs, frames - frames % n_envs)
         init_random = max(0, int(t.init_random_steps) - self.step)
         min_buffer = max(int(t.batch_size), int(t.get("min_buffer_size") or 0))
-        collector = Collector(self.env, self.parts.policy, frames_per_batch=frames, total_frames=remaining + frames,
-                              init_random_frames=init_random if init_random > 0 else None, auto_register_policy_transforms=False)
+        from .collection import UpdateCredit, make_collector
+
+        mode = self.collector_mode
+        # sync: Collector(self.env, policy) in this process, as always; async / multi: worker processes with
+        # envs of their own, seeded from (seed, this session's first step) (wcrl.collection)
+        collector = make_collector(mode, env=self.env, make_env=make_train_env, cfg=self.cfg, policy=self.parts.policy,
+                                   frames=frames, total_frames=remaining + frames, init_random=init_random,
+                                   device=self.device, seed=int(self.cfg.seed), step=self.step,
+                                   workers=t.get("collector_workers"), threads=int(t.torch_threads), worlds=self.worlds)
+        self.collector = collector
+        credit = UpdateCredit(float(t.utd_ratio), self.update_credit) if mode != "sync" else None
+        try:
+            return self._run(collector, credit, total, min_buffer)
+        finally:
+            collector.shutdown()
+            torch.set_num_threads(int(t.torch_threads))  # TorchRL's multi-process shutdown resets the thread count
+
+    def _run(self, collector, credit, total: int, min_buffer: int) -> dict:
         from tqdm import tqdm
 
+        from .collection import push_weights
+
+        t = self.cfg.train
         bar = tqdm(total=total, initial=self.step, unit="step", dynamic_ncols=True, mininterval=2.0, disable=not t.progress_bar)
         next_eval = (self.step // int(t.eval_every) + 1) * int(t.eval_every)
         next_ckpt = (self.step // int(t.checkpoint_every) + 1) * int(t.checkpoint_every)
@@ -392,16 +433,21 @@ class Trainer:
                     self.history["train"].append([self.step, r])
                 self.logger.log_scalar("train/episode_reward", float(np.mean(ep)), step=self.step)
             if self.step >= int(t.init_random_steps) and len(self.buffer) >= min_buffer:
-                n_updates = max(1, int(round(float(t.utd_ratio) * data.numel())))
+                if credit is None:  # sync: as many updates as the batch buys, at least one
+                    n_updates = max(1, int(round(float(t.utd_ratio) * data.numel())))
+                else:  # async / multi: floor(utd * frames learned from) overall (wcrl.collection.UpdateCredit)
+                    n_updates = credit(data.numel())
+                    self.update_credit = credit.credit
                 for _ in range(n_updates):
                     stats = self._update()
-                collector.update_policy_weights_()
+                push_weights(collector, self.collector_mode, self.parts.policy)
             if self.step >= next_eval or self.step >= total:
-                ev = evaluate_policy(self.eval_env, self.parts.eval_policy, int(t.eval_episodes), int(self.cfg.seed) + 10_000,
+                eval_policy = self._eval_policy()
+                ev = evaluate_policy(self.eval_env, eval_policy, int(t.eval_episodes), int(self.cfg.seed) + 10_000,
                                      self.eval_scenarios)
                 successes = [ev["success"]]
                 for w, env in self.extra_eval_envs.items():
-                    ev_w = evaluate_policy(env, self.parts.eval_policy, int(t.eval_episodes), int(self.cfg.seed) + 10_000)
+                    ev_w = evaluate_policy(env, eval_policy, int(t.eval_episodes), int(self.cfg.seed) + 10_000)
                     ev.update({f"{w}/{k}": v for k, v in ev_w.items()})
                     successes.append(ev_w["success"])
                 ev["success_worlds"] = float(np.mean(successes))
@@ -424,13 +470,12 @@ class Trainer:
                 next_keep += self.keep_every
             sps = (self.step - step0) / max(1e-9, time.time() - t0)
             for k, v in stats.items():
-                self.logger.log_scalar(f"train/{k}", v, step=self.step)
+                self.logger.log_scalar(f"train/{k}", float(v), step=self.step)
             stats = {}
             bar.update(data.numel())
             bar.set_postfix(sps=f"{sps:.0f}", ret=f"{np.mean(recent):.1f}" if recent else "-", best=f"{self.best:.1f}")
             if self.step >= total:
                 break
-        collector.shutdown()
         bar.close()
         self.save("last.pt")
         (self.run_dir / "history.json").write_text(json.dumps(self.history))

@@ -197,6 +197,20 @@ def train_group(cfg) -> None:
     if OmegaConf.select(cfg, t + "fused_optimizer", default=None) is not None:
         boolean(cfg, t + "fused_optimizer")
     integer(cfg, t + "torch_threads", 1, 1024)
+    if OmegaConf.select(cfg, t + "device", default=None) is not None:
+        dev = _get(cfg, t + "device")
+        if not (isinstance(dev, str) and (dev in ("auto", "cpu", "cuda") or
+                                          (dev.startswith("cuda:") and dev[5:].isdigit()))):
+            raise ConfigError(t + "device", "must be auto, cpu, cuda or cuda:N", dev)
+    if OmegaConf.select(cfg, t + "collector", default=None) is not None:
+        from .collection import COLLECTORS
+
+        mode = choice(cfg, t + "collector", COLLECTORS)
+        workers = integer(cfg, t + "collector_workers", 1, 4096, optional=True)
+        n_envs = int(_get(cfg, t + "num_envs"))
+        if mode == "multi" and workers and n_envs % workers:
+            raise ConfigError(t + "collector_workers", f"must divide train.num_envs={n_envs} (each worker steps "
+                              "num_envs / workers chairs)", workers)
     res = _get(cfg, t + "resume", None)
     if res is not None and (not isinstance(res, str) or not res):
         raise ConfigError(t + "resume", "must be auto, a checkpoint path or null", res)

@@ -15,4 +15,4 @@ observation:
   - {key: lidar, low: 0.0, high: 5.6}
   - {key: velocity, low: ['${neg:${robot.max_linear_speed}}', '${neg:${robot.max_angular_speed}}'], high: ['${robot.max_linear_speed}', '${robot.max_angular_speed}']}
   - {key: goal, low: [0.0, -3.141592653589793], high: ['${sensors.max_goal_distance}', 3.141592653589793]}
-  - {key: imu, index: [1], low: '${neg:${deg2rad:${task.task.overturn_deg}}}', high: '${deg2rad:${task.task.overturn_deg}}'}
+  - {key: imu, index: [1], low: '${neg:${deg2rad:${task.overturn_deg}}}', high: '${deg2rad:${task.overturn_deg}}'}

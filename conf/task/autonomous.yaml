@@ -1,22 +1,22 @@
 # Autonomous navigation (Sec. 3.4.1): reward Eq. 3.18-3.21 with Table 3.1 and the errata of
 # wcrl/tasks/rewards.py; terminal states of wcrl/tasks/navigation.py.
-task:
-  reset_mode: train
-  scenario: null
-  crash_range: 0.05
-  overturn_deg: 30.0
-  stuck_steps: 100
-  stuck_distance: 0.05
-  stuck_yaw: 0.1
-  stuck_terminates: true       # stuck (no motion for stuck_steps) ends the episode with reward.stuck_reward
-  max_steps: null
-  pose_source: odometry
-  start_lateral_jitter: 0.15
-  start_yaw_jitter_deg: 30.0
-  start_goal_clearance: 1.0
-  arena_clearance: 0.9
-  eval_start_jitter: 0.0
-  eval_yaw_jitter_deg: 0.0
+# TaskConfig fields (wcrl/tasks/navigation.py) at the top of the group: task.crash_range, ...
+reset_mode: train
+scenario: null
+crash_range: 0.05
+overturn_deg: 30.0
+stuck_steps: 100
+stuck_distance: 0.05
+stuck_yaw: 0.1
+stuck_terminates: true       # stuck (no motion for stuck_steps) ends the episode with reward.stuck_reward
+max_steps: null
+pose_source: odometry
+start_lateral_jitter: 0.15
+start_yaw_jitter_deg: 30.0
+start_goal_clearance: 1.0
+arena_clearance: 0.9
+eval_start_jitter: 0.0
+eval_yaw_jitter_deg: 0.0
 reward:
   mode: autonomous
   l_d: 5.0

@@ -13,8 +13,7 @@ reward:
   l_p: -0.5
   k: 5.0
   min_safety_range: 0.25
-  l_v: 0.2
-  crash_reward: -100.0
+  l_v: 0.2                     # crash_reward (-100) and the rest: autonomous.yaml's
 # The simulated user's clean command (Sec. 4.2): the frozen autonomous SAC policy. A relative
 # checkpoint path is tried against the working directory, Hydra's original working directory and
 # the wcrl project root. deterministic: false = the stochastic policy (the thesis's user).

@@ -26,6 +26,13 @@ keep_every: null         # also keep checkpoints/step_<N>.pt every this many env
 save_buffer: false       # also checkpoint the replay buffer (large: ~200 B per transition)
 resume: auto             # auto: continue from checkpoints/last.pt of the run dir; or a path; or null
 torch_threads: 1
+device: auto             # where the networks, the loss, the optimizers and the replay storage live: auto (cuda when
+                         # PyTorch sees a GPU, else cpu) | cpu | cuda | cuda:N; the simulator, the collector's policy copy
+                         # and the in-training evaluation stay on the CPU; checkpoints hold CPU tensors (wcrl/collection.py)
+collector: sync          # sync: env steps and updates alternate in this process (bit-reproducible) | async: one worker
+                         # process steps the batched env while the learner updates | multi: collector_workers processes,
+                         # num_envs / workers chairs each; async / multi keep utd_ratio exactly (policy <= 1 round stale)
+collector_workers: null  # multi: worker processes (null: the cores less one, a divisor of num_envs)
 matmul_precision: highest  # torch.set_float32_matmul_precision: highest (fp32) | high | medium (bf16 matmuls on
                            # AMX / AVX-512 BF16 CPUs: ~1.4 x updates/s in scripts/bench_sac.py; not the default)
 fused_optimizer: true   # one fused Adam kernel per parameter group (scripts/bench_sac.py: ~+8 % updates/s)

@@ -24,12 +24,10 @@ from __future__ import annotations
 
 import json
 import math
-import time
 from pathlib import Path
 
 import hydra
 import numpy as np
-import torch
 from omegaconf import DictConfig, OmegaConf
 
 from ..config import CONFIG_PATH, register_resolvers
@@ -50,64 +48,38 @@ def make_planner(cfg: DictConfig, world, scenario, control_period: float, arena=
 
 
 def episode_end(td, steps: int, max_steps: int, n_goals: int) -> str:
-    reached = int(td["subgoal_index"])
-    if bool(td["crash"]):
-        return "crash"
-    if bool(td["terminated"]) and reached >= n_goals:
-        return "success"
-    if bool(td["terminated"]):
-        return "overturn"
-    if steps >= max_steps:
-        return "max_steps"
-    return "stuck"
+    """Why the episode ended, from its last step's keys (:func:`wcrl.eval.end_reason`)."""
+    from ..eval import end_reason
+
+    return end_reason(bool(td["crash"]), bool(td["terminated"]), int(td["subgoal_index"]), n_goals, steps, max_steps)
 
 
 def run_episode(env, scenario: str, planner, episode: int = 0) -> tuple[dict, list[float]]:
-    """One episode; returns (episode row in ``wcrl.evaluate``'s format, per-decision wall times)."""
+    """One episode (:func:`wcrl.eval.run_episodes`, the planner as a :class:`~wcrl.eval.DriverPolicy`);
+    returns (episode row in ``wcrl.evaluate``'s format, per-decision wall times)."""
+    from ..eval import DriverPolicy, episode_metrics, run_episodes
+
     base = env.base_env
     base.set_scenario(scenario)
-    td = env.reset()
-    planner.reset()
-    dt = base.sim.physics.control_period
-    max_steps = base.task.max_steps
-    poses = [td["true_pose"].numpy().copy()]
-    crashes, clear, times = [], [], []
-    ret, steps, collisions = 0.0, 0, 0
-    while True:
-        pose = td["true_pose"].numpy()
-        t0 = time.perf_counter()
-        action = planner.act(pose, velocity=td["velocity"].numpy(), subgoal_index=int(td["subgoal_index"]))
-        times.append(time.perf_counter() - t0)
-        td.set("action", torch.as_tensor(action, dtype=torch.float32))
-        td = env.step(td)["next"]
-        steps += 1
-        ret += float(td["reward"])
-        clear.append(float(td["clearance"]))
-        poses.append(td["true_pose"].numpy().copy())
-        if bool(td["crash"]):
-            collisions += 1
-            crashes.append(poses[-1][:2])
-        if bool(td["done"]) or steps >= max_steps:
-            break
-    n_goals = len(base.task.subgoals)
-    reached = int(td["subgoal_index"])
-    crashed = bool(td["crash"])
-    xy = np.asarray(poses)[:, :2]
+    policy = DriverPolicy(planner, base.range_keys[0], time_decisions=True)
+    ep = run_episodes(env, policy, 1)[0]
+    m = episode_metrics(ep, base.sim.physics.control_period, base.task.max_steps)
     row = {
-        "scenario": scenario, "episode": episode, "success": reached >= n_goals and not crashed, "goals_reached": reached,
-        "n_goals": n_goals, "collisions": collisions, "steps": steps, "time_s": round(steps * dt, 2), "reward": round(ret, 2),
-        "mean_clearance_m": round(float(np.mean(clear)), 4), "min_clearance_m": round(float(np.min(clear)), 4),
-        "end": episode_end(td, steps, max_steps, n_goals), "safety_stops": 0,
+        "scenario": scenario, "episode": episode, "success": m["full_success"], "goals_reached": m["goals_reached"],
+        "n_goals": m["n_goals"], "collisions": m["collisions"], "steps": m["steps"], "time_s": round(m["time_s"], 2),
+        "reward": round(m["reward"], 2), "mean_clearance_m": round(m["mean_clearance_m"], 4),
+        "min_clearance_m": round(m["min_clearance_m"], 4), "end": m["end"], "safety_stops": 0,
         "plans": len(getattr(planner, "plans", [])), "plan_failures": int(getattr(planner, "plan_failures", 0)),
-        "xy": xy, "crash_xy": np.asarray(crashes, dtype=float).reshape(-1, 2),
+        "xy": ep.path_xy, "crash_xy": ep.crash_xy.astype(float).reshape(-1, 2),
     }
-    return row, times
+    return row, policy.times
 
 
 def latency(times: list[float]) -> dict[str, float]:
-    p50, p99 = np.percentile(times, [50, 99])
-    return {"p50_ms": 1e3 * float(p50), "p99_ms": 1e3 * float(p99), "max_ms": 1e3 * float(np.max(times)),
-            "rate_hz": 1.0 / float(p50), "decisions": len(times)}
+    """p50 / p99 / max decision time in ms, the p50 rate and the count (:func:`wcrl.eval.latency`)."""
+    from ..eval import latency as _latency
+
+    return _latency(times)
 
 
 def run(cfg: DictConfig, out_dir: Path) -> dict:
@@ -117,11 +89,11 @@ def run(cfg: DictConfig, out_dir: Path) -> dict:
 
     p = cfg.planner
     OmegaConf.set_struct(cfg, False)
-    cfg.task.task.reset_mode = "eval"
-    cfg.task.task.eval_start_jitter = float(p.start_jitter)
-    cfg.task.task.eval_yaw_jitter_deg = float(p.yaw_jitter_deg)
+    cfg.task.reset_mode = "eval"
+    cfg.task.eval_start_jitter = float(p.start_jitter)
+    cfg.task.eval_yaw_jitter_deg = float(p.yaw_jitter_deg)
     if p.max_steps:
-        cfg.task.task.max_steps = int(p.max_steps)
+        cfg.task.max_steps = int(p.max_steps)
     env = make_env(cfg)
     env.set_seed(int(cfg.seed))
     base = env.base_env

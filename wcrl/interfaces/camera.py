@@ -56,7 +56,7 @@ from .head_control import HeadCalibration, HeadCommand, HeadControlConfig, HeadC
 
 __all__ = ["MTCNNDetector", "FaceDetection", "HeadCameraPipeline", "HeadStep", "default_calibration",
            "default_yaw_range", "draw_overlay", "show_frame", "has_display", "open_capture", "read_frames", "command_stream",
-           "TwistPublisher", "mtcnn_weights_dir", "main"]
+           "TwistPublisher", "mtcnn_weights_dir", "write_head_video", "main"]
 
 
 def _cv2():
@@ -586,6 +586,41 @@ def show_frame(image: np.ndarray, window: str = "wcrl head control") -> bool:
         return (cv2.waitKey(1) & 0xFF) not in (ord("q"), 27)
     except cv2.error:  # headless OpenCV build: no highgui
         return False
+
+
+def write_head_video(path: str | os.PathLike, segments, size: tuple[int, int] = (320, 240), fps: float = 10.0,
+                     detector: "MTCNNDetector | None" = None) -> Path:
+    """A recorded head-movement video for tests, demos and replays: a real face (scikit-image's
+    ``astronaut``, shipped with the package) moved in the frame as a head would move the nose.
+
+    ``segments``: ``[(dx, dy, frames), ...]``: the nose ``dx``, ``dy`` pixels from the frame centre
+    (``dx > 0``: the image's right = the user's left in a raw frame; ``dy < 0``: up = head raised)
+    for that many frames, or ``(None, None, frames)`` for frames without a face. MJPG in an ``.avi``.
+    """
+    cv2 = _cv2()
+    from skimage import data
+
+    img = np.ascontiguousarray(data.astronaut()[..., ::-1])  # RGB -> BGR
+    d = (detector or MTCNNDetector(min_face_size=30)).detect(img)
+    if not d.found:  # pragma: no cover - the shipped image has a face
+        raise RuntimeError("no face found in skimage.data.astronaut")
+    w, h = size
+    base = (w / 2 - d.nose[0], h / 2 - d.nose[1])
+    vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), float(fps), (w, h))
+    if not vw.isOpened():
+        raise OSError(f"cannot write video {path}")
+    try:
+        for dx, dy, n in segments:
+            if dx is None:
+                frame = np.zeros((h, w, 3), np.uint8)
+            else:
+                m = np.float32([[1, 0, base[0] + dx], [0, 1, base[1] + dy]])
+                frame = cv2.warpAffine(img, m, (w, h), borderMode=cv2.BORDER_CONSTANT, borderValue=(128, 128, 128))
+            for _ in range(int(n)):
+                vw.write(frame)
+    finally:
+        vw.release()
+    return Path(path)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -62,7 +62,8 @@ the console never show the condition or the command sent. The world is the study
 unless ``world=`` is given. A collision does not end a run (as on the real chair): it ends at the
 finish, on escape / q or after ``max_time_s``. Each run is recorded by
 :func:`wcrl.deploy.trial.record_sim_run` into ``<out_dir>/runs/pNNN_runK.{json,csv}`` with the trial
-tables, the input that ``python -m wcrl.study --runs <out_dir>`` turns into the study's tables.
+tables (the input that ``python -m wcrl.study --runs <out_dir>`` turns into the study's tables), and
+the run's key / stick input as ``<out_dir>/inputs/pNNN_runK.json`` (replay: ``--script``).
 """
 from __future__ import annotations
 
@@ -254,25 +255,27 @@ def load_script(path: str | Path):
     return ScriptedKeySource.from_file(path)
 
 
-def write_inputs(steps: Sequence[dict], path: str | Path, kind: str) -> Path:
+def write_inputs(history: Sequence[tuple], path: str | Path, kind: str) -> Path:
     """The input of a run as a replayable schedule (:func:`load_script`): the held keys' changes
-    (keyboard) or the stick's axes where they changed (joystick), from ``steps`` (the per-step rows
-    of :func:`run_teleop`, frame ``k`` polled at step ``k - 1``)."""
+    (keyboard) or the stick's axes where they changed (joystick), from ``history`` = the driver's
+    ``(step, keys, axes, quit)`` per poll (:attr:`TeleopDriver.history`); the schedule ends where
+    the input asked to quit (or after the last poll)."""
     import json
 
-    out, prev_keys, prev_axes = [], set(), None
-    for r in steps:
-        k = int(r["step"]) - 1
+    out, prev_keys, prev_axes, end = [], set(), None, 0
+    for k, keys, axes, quit in history:
+        end = int(k) if quit else int(k) + 1
+        if quit:
+            break
         if kind == "joystick":
-            ax = [r.get("in_v", 0.0), r.get("in_w", 0.0)]
+            ax = [0.0, 0.0] if axes is None else [float(axes[0]), float(axes[1])]
             if ax != prev_axes:
-                out.append([k, *ax])
+                out.append([int(k), *ax])
                 prev_axes = ax
         else:
-            held = set(filter(None, str(r.get("keys", "")).split("+")))
-            out += [[k, "up", key] for key in sorted(prev_keys - held)] + [[k, "down", key] for key in sorted(held - prev_keys)]
+            held = set(keys)
+            out += [[int(k), "up", key] for key in sorted(prev_keys - held)] + [[int(k), "down", key] for key in sorted(held - prev_keys)]
             prev_keys = held
-    end = int(steps[-1]["step"]) if steps else 0
     data = {"axes": out, "end_step": end} if kind == "joystick" else {"events": out, "end_step": end}
     Path(path).write_text(json.dumps(data))
     return Path(path)
@@ -387,6 +390,7 @@ class TeleopDriver:
         self.axes: tuple[float, float] | None = None  # the stick's raw deflection (joystick input)
         self.quit = False
         self.step = 0
+        self.history: list[tuple] = []  # (step, keys, axes, quit) per poll: write_inputs
 
     def target_from(self, reading: dict) -> np.ndarray:
         c = self.cfg
@@ -408,6 +412,7 @@ class TeleopDriver:
         self.keys = set(reading.get("keys", set()))
         self.axes = tuple(float(a) for a in reading["axes"]) if "axes" in reading else None
         self.quit = bool(reading.get("quit", False))
+        self.history.append((self.step - 1, frozenset(self.keys), self.axes, self.quit))
         t = self.target_from(reading)
         self.target = t
         c, cmd = self.cfg, self.command
@@ -529,6 +534,15 @@ class HeadCameraDriver:
             self.command = np.array([self.head.command.v, self.head.command.w], dtype=float)
         return self.command.copy()
 
+    def overlay_text(self) -> list[str]:
+        """The head command as large text under the overlay: state and regions, v and w."""
+        if self.head is None:
+            return ["waiting for the camera"]
+        c, d = self.head.command, self.head.detection
+        if not d.found:
+            return ["NO FACE - HALT"]
+        return [c.label, f"v {c.v:+.2f}   w {c.w:+.2f}   ({c.mode})"]
+
     def overlay(self) -> np.ndarray | None:
         """The Fig. 5.3 overlay (:func:`wcrl.interfaces.camera.draw_overlay`) of the last frame, RGB."""
         if self.frame is None:
@@ -561,8 +575,8 @@ class TopDownView:
     """
 
     USER_COLOUR = (240, 140, 0)
-    SENT_COLOUR = (30, 90, 230)
-    CHAIR_COLOUR = (40, 90, 180)
+    SENT_COLOUR = (20, 70, 235)
+    CHAIR_COLOUR = (95, 105, 125)
     BAR = 24
 
     def __init__(self, world, scenario=None, robot=None, max_size: int = 820, surface=None, title: str = "wcrl teleop",
@@ -611,14 +625,15 @@ class TopDownView:
         if abs(v) < 1e-3 and abs(w) < 1e-3:
             return
         a = th + 0.6 * w
-        length = 0.25 + 0.9 * abs(v)
+        length = 0.45 + 1.2 * abs(v)
         sgn = -1.0 if v < 0 else 1.0
         tip = (x + sgn * length * math.cos(a), y + sgn * length * math.sin(a))
         self.pg.draw.line(self.screen, colour, self.to_px(x, y), self.to_px(*tip), width)
         self.pg.draw.circle(self.screen, colour, self.to_px(*tip), width + 2)
 
     def draw(self, pose, command=(0.0, 0.0), subgoal: int = 0, info: str = "", flip: bool = True, user=None,
-             show_sent: bool = True, panel: np.ndarray | None = None, panel_title: str = "head camera (Fig. 5.3)") -> None:
+             show_sent: bool = True, panel: np.ndarray | None = None, panel_title: str = "head camera (Fig. 5.3)",
+             panel_lines: Sequence[str] = ()) -> None:
         pg, scr = self.pg, self.screen
         scr.fill((255, 255, 255))
         scr.blit(self.bg, (0, self.BAR))
@@ -642,8 +657,8 @@ class TopDownView:
         pg.draw.line(scr, (255, 255, 255), self.to_px(x, y), self.to_px(x + 0.6 * c, y + 0.6 * s), 2)
         user = command if user is None else user
         if show_sent:
-            self._arrow(x, y, th, command, self.SENT_COLOUR, 3)
-        self._arrow(x, y, th, user, self.USER_COLOUR, 2)
+            self._arrow(x, y, th, command, self.SENT_COLOUR, 4)
+        self._arrow(x, y, th, user, self.USER_COLOUR, 3)
         parts = [(f"you v {user[0]:+.2f} w {user[1]:+.2f}", self.USER_COLOUR)]
         if show_sent:
             parts.append((f"sent v {command[0]:+.2f} w {command[1]:+.2f}", self.SENT_COLOUR))
@@ -654,23 +669,35 @@ class TopDownView:
             scr.blit(img, (x_txt, 4))
             x_txt += img.get_width() + 16
         if self.panel_width:
-            self._draw_panel(panel, panel_title)
+            self._draw_panel(panel, panel_title, panel_lines, show_sent)
         if flip and self.screen is pg.display.get_surface():
             pg.display.flip()
 
-    def _draw_panel(self, image, title) -> None:
+    def _draw_panel(self, image, title, lines=(), show_sent: bool = True) -> None:
         pg, scr = self.pg, self.screen
         x0 = self.map_size[0]
         pg.draw.rect(scr, (235, 235, 235), (x0, self.BAR, self.panel_width, self.size[1] - self.BAR))
         scr.blit(self.font.render(title, True, (0, 0, 0)), (x0 + 6, self.BAR + 2))
-        if image is None:
-            return
-        img = np.asarray(image, dtype=np.uint8)
-        h, w = img.shape[:2]
-        k = (self.panel_width - 8) / w
-        surf = pg.surfarray.make_surface(np.ascontiguousarray(np.transpose(img, (1, 0, 2))))
-        surf = pg.transform.smoothscale(surf, (max(1, int(w * k)), max(1, int(h * k))))
-        scr.blit(surf, (x0 + 4, self.BAR + 20))
+        y = self.BAR + 20
+        if image is not None:
+            img = np.asarray(image, dtype=np.uint8)
+            h, w = img.shape[:2]
+            k = (self.panel_width - 8) / w
+            surf = pg.surfarray.make_surface(np.ascontiguousarray(np.transpose(img, (1, 0, 2))))
+            surf = pg.transform.smoothscale(surf, (max(1, int(w * k)), max(1, int(h * k))))
+            scr.blit(surf, (x0 + 4, y))
+            y += surf.get_height() + 8
+        big = pg.font.Font(None, 26)
+        for line in lines:
+            scr.blit(big.render(str(line), True, (0, 0, 0)), (x0 + 8, y))
+            y += 24
+        y += 6
+        legend = [("orange arrow: your command", self.USER_COLOUR)]
+        if show_sent:
+            legend.append(("blue arrow: the command sent", self.SENT_COLOUR))
+        for text, colour in legend:
+            scr.blit(self.font.render(text, True, colour), (x0 + 8, y))
+            y += 18
 
     def save(self, path: str | Path) -> None:
         self.pg.image.save(self.screen, str(path))
@@ -736,6 +763,7 @@ def run_teleop(env, scenario: str, driver: TeleopDriver | None, *, view: TopDown
     n_goals = len(base.task.subgoals)
     period = 1.0 / (driver.cfg.rate_hz if driver is not None else 1.0 / dt)
     panel = getattr(driver, "overlay", None)
+    panel_text = getattr(driver, "overlay_text", None)
     rows, xy, crash_xy = [], [td["true_pose"].numpy()[:2].copy()], []
     ret, steps, collisions, end, was_crash = 0.0, 0, 0, None, False
     next_t = time.perf_counter()
@@ -767,7 +795,8 @@ def run_teleop(env, scenario: str, driver: TeleopDriver | None, *, view: TopDown
         if view is not None:
             shown = td["user_action"].numpy() if inside else user  # what the person is commanding now
             view.draw(p, action, int(td["subgoal_index"]), f"t {steps * dt:5.1f} s  collisions {collisions}", user=shown,
-                      show_sent=show_sent, panel=panel() if panel is not None else None)
+                      show_sent=show_sent, panel=panel() if panel is not None else None,
+                      panel_lines=panel_text() if panel_text is not None else ())
         if on_frame is not None:
             on_frame(steps, rec)
         if realtime:
@@ -859,6 +888,13 @@ def _override(overrides: list[str], key: str, value) -> list[str]:
     return [o for o in overrides if not o.lstrip("+").startswith(f"{key}=")] + [f"{key}={value}"]
 
 
+def _task_fields(cfg):
+    """The node of the config holding the task's fields (``reset_mode``, ``scenario``, ...):
+    ``task.task`` in the nested layout, ``task`` in the flat one."""
+    t = cfg.task
+    return t.task if "task" in t and hasattr(t.task, "keys") else t
+
+
 def _has_override(overrides: Sequence[str], key: str) -> bool:
     return any(o.lstrip("+~").split("=", 1)[0] == key for o in overrides)
 
@@ -947,7 +983,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             ov.append(f"+baseline={name}")
             if name == "dlaff_lidar" and not _has_override(ov, "sensors"):
                 ov.append("sensors=lidar")
-        cfg = compose("teleop", ov + ["task.task.reset_mode=eval"])
+        cfg = compose("teleop", ov)
+        _task_fields(cfg).reset_mode = "eval"  # the scenario's start, not the training resets
         return _run(args, cfg, trial, pg, resolve_assist)
     except (ValueError, KeyError, IndexError, FileNotFoundError, CheckpointError, HydraException) as exc:
         print(f"wcrl teleop: {exc}", file=sys.stderr)
@@ -997,7 +1034,7 @@ def _run(args, cfg, trial: bool, pg, resolve_assist) -> int:
     # the input
     pg.display.init()
     if kind == "head":
-        keys = PygameKeySource() if os.environ.get("SDL_VIDEODRIVER", "") not in ("dummy", "offscreen") else None
+        keys = None if os.environ.get("SDL_VIDEODRIVER", "") in ("dummy", "offscreen") else PygameKeySource()
         driver = _head_driver(args, cfg, dt, keys=keys, fallback_mode=str(study.head_mode) if trial else "discrete")
     else:
         if not args.script:
@@ -1033,9 +1070,18 @@ def _run(args, cfg, trial: bool, pg, resolve_assist) -> int:
         max_steps = int(round(float(study.max_time_s) / dt))
     shot = {}
 
+    headless = os.environ.get("SDL_VIDEODRIVER", "") in ("dummy", "offscreen")
+
+    def snap():  # the real window from the X server; headless there is none: the view's surface
+        if headless:
+            view.save(args.screenshot)
+        else:
+            grab_window(args.screenshot, view.size)
+        shot["path"] = args.screenshot
+
     def on_frame(step, rec):
         if args.screenshot and step == args.screenshot_step and not shot:
-            shot["path"] = grab_window(args.screenshot, view.size)
+            snap()
 
     realtime = args.script is None and not (kind == "head" and args.video is not None)
     try:
@@ -1046,7 +1092,7 @@ def _run(args, cfg, trial: bool, pg, resolve_assist) -> int:
         if close is not None:
             close()
     if args.screenshot and not shot:
-        grab_window(args.screenshot, view.size)  # a run shorter than --screenshot-step: its last frame
+        snap()  # a run shorter than --screenshot-step: its last frame
     if trial:
         from ..deploy.trial import record_sim_run
 
@@ -1055,7 +1101,9 @@ def _run(args, cfg, trial: bool, pg, resolve_assist) -> int:
                               w_max=float(robot_cfg["max_angular_speed"]), course=scenario.name, site=f"sim:{world.name}",
                               extra={"study": str(study.name), "interface": kind, "world": world.name, "scenario": scenario.name,
                                      "model": str(assist_name), "algo": model.name, "participant_kind": "person"})
-        write_inputs(steps, path.with_name(path.stem + "_inputs.json"), kind)
+        if hasattr(driver, "history"):  # beside runs/ (whose *.json are the run records)
+            (out / "inputs").mkdir(parents=True, exist_ok=True)
+            write_inputs(driver.history, out / "inputs" / f"{path.stem}.json", kind)
         view.close()
         env.close()
         print(f"participant {participant} run {run}: {row['goals_reached']}/{row['n_goals']} goals, {row['collisions']} collisions, "
@@ -1066,7 +1114,8 @@ def _run(args, cfg, trial: bool, pg, resolve_assist) -> int:
     view.save(out / "last_frame.png")
     label = "HUM" + (f"+{model.name if model else assist_name}" if assist_name != "none" else "")
     write_teleop(row, steps, out, world, label)
-    write_inputs(steps, out / "inputs.json", kind)
+    if hasattr(driver, "history"):
+        write_inputs(driver.history, out / "inputs.json", kind)
     view.close()
     env.close()
     print(" ".join(f"{k}={v}" for k, v in row.items() if k not in ("xy", "crash_xy")))

@@ -8,6 +8,8 @@
     python -m wcrl.reproduce fig4_3 [--episodes 20]                          # Fig. 4.3 noise sweep
     python -m wcrl.reproduce table5_5 [--episodes 10]                        # Sec. 5.5 head control, simulated
     python -m wcrl.reproduce all [--episodes N] [--from-shipped]             # every one of them
+    python -m wcrl.reproduce study --runs <folder> [--kind joystick|head]   # Sec. 4.6.3 / 5.5 from recorded runs
+    python -m wcrl.reproduce select --run outputs/train/<run> [--episodes 10]  # the checkpoint to ship (wst_train only)
 
 Outputs (``--out`` changes the folder): ``docs/results/table3_4.md``, ``table3_5.md``, ``hall.md``
 (with the evaluation folders ``table3_4/``, ``table3_5/``, ``hall/``), ``docs/results/ch4/``
@@ -82,6 +84,12 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--assist", default="uc_sac_laggy_wst,uc_sac_laggy_dr")
     p.add_argument("--out", default=str(RESULTS / "ch5"))
 
+    from .select import add_parser as _add_select
+    _add_select(sub)
+    p = sub.add_parser("study", help="Sec. 4.6.3 / 5.5 study tables from recorded runs (wcrl.study: --runs DIR ...)",
+                       add_help=False)
+    p.add_argument("rest", nargs=argparse.REMAINDER)
+
     p = sub.add_parser("all", help="every table above, each with its defaults unless given here")
     p.add_argument("--episodes", type=int, default=None, help="for every table (default: each table's own)")
     p.add_argument("--max-steps", type=int, default=None, help="Chapter 3 tables and the hall")
@@ -125,6 +133,12 @@ def all_argvs(args) -> list[list[str]]:
 def main(argv: list[str] | None = None):
     """Run one table (or ``all``); returns what the table's runner returns (its text, or for
     ``table4`` / ``fig4_3`` / ``all`` a dict)."""
+    import sys
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["study"]:  # its own options (wcrl.study)
+        from ..study import main as run_study
+        return run_study(argv[1:])
     ap = parser()
     args = ap.parse_args(argv)
     if getattr(args, "from_", None):
@@ -152,6 +166,9 @@ def main(argv: list[str] | None = None):
     if args.table == "table5_5":
         from .chapter5 import run_table5_5
         return run_table5_5(args)
+    if args.table == "select":
+        from .select import main as run_select
+        return run_select(args)
     return {a[0]: main(a) for a in all_argvs(args)}
 
 

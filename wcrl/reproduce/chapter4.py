@@ -22,6 +22,8 @@ from pathlib import Path
 from .common import ROOT, load_manifest
 from .stats import count, pct, rate_ci
 
+#: the thesis's Table 4.1-4.3 columns, the order of the reference tuples below (thesis data, not a
+#: list of users to extend: every simulated user is in the registry, wcrl.envs.users.available_users)
 USERS = ("optimal", "shaky", "laggy", "twitchy")
 COMBINED_GOALS = 11  # subgoals of the combined WST scenario (the cells' scenario)
 

@@ -78,6 +78,9 @@ def load_run(path: Path, root: Path) -> Run:
     cfg = _yaml(path / ".hydra" / "config.yaml")
     if not isinstance(cfg, dict):
         raise ValueError(f"{path / '.hydra' / 'config.yaml'}: expected a mapping")
+    from ..config import lift_task_keys
+
+    cfg = lift_task_keys(cfg)  # a run of the older task.task.* layout reads as the current one
     ov_path = path / ".hydra" / "overrides.yaml"
     overrides = _yaml(ov_path) if ov_path.is_file() else []
     rel = path.relative_to(root).as_posix()

@@ -59,7 +59,7 @@ def main(argv=None) -> dict:
         ap.error(f"--at takes X,Y, got {args.at!r}")
     if args.res <= 0 or args.half <= 0 or args.step <= 0:
         ap.error("--half, --res and --step must be > 0")
-    crash_range = (float(compose("train").task.task.crash_range) if args.crash_range is None
+    crash_range = (float(compose("train").task.crash_range) if args.crash_range is None
                    else float(args.crash_range))
     if crash_range < 0:
         ap.error("--crash-range must be >= 0")
