@@ -15,7 +15,7 @@ Defaults ``k = 1.0``, ``weight = 1.0`` (the thesis gives no constants): with the
 reward of Eq. 4.13 (a survival bonus of 0.1 and proximity / speed terms of the same order) a weight of
 1 makes agreeing with the user the dominant per-step term, the point of the baseline. Used through
 ``conf/algo/sac_agreeability.yaml`` (``algo.env_transforms``, appended by
-:func:`wcrl.train.make_train_env` after the episode statistics: ``episode_reward`` is then the
+:func:`wcrl.envs.factory.make_train_env` after the episode statistics: ``episode_reward`` is then the
 env's own return, without the bonus; the ``reward`` the loss learns from includes it).
 """
 from __future__ import annotations

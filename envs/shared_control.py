@@ -41,7 +41,7 @@ from .transforms import ObservationAssembler
 from .users import UserPrior, command_shape
 
 __all__ = ["SharedControlEnv", "make_shared_control_env", "user_passthrough_policy", "ZeroRisk", "derive_seed",
-           "seed_transforms", "user_config", "USER_META_KEYS"]
+           "seed_transforms", "user_config", "USER_META_KEYS", "make_risk", "make_prior", "risk_options"]
 
 USER_META_KEYS = ("name", "target_divergence")
 AUTONOMOUS_USER_TAG = (1,)
@@ -145,6 +145,31 @@ def make_user_noise(user_cfg: Mapping, env_seed: int) -> Transform:
     return noise
 
 
+def risk_options(task: Mapping) -> dict | None:
+    """``Risk``'s keyword arguments from ``task.risk`` (None with ``enabled: false``). Keys the config
+    lacks take ``Risk``'s defaults, which equal ``conf/task/shared_control.yaml``'s (tests/test_defaults.py)."""
+    rk = dict(task.get("risk") or {})
+    if not rk.get("enabled", True):
+        return None
+    kw: dict[str, Any] = {k: float(rk[k]) for k in ("min_safety_range", "side_deg") if k in rk}
+    if "reverse" in rk:
+        kw["reverse"] = str(rk["reverse"])
+    return kw
+
+
+def make_risk(task: Mapping, layout) -> Transform:
+    """The risk transform of ``task.risk`` (Eq. 4.10-4.11) over the sonar ``layout``; ``ZeroRisk``
+    with ``enabled: false`` (the no-risk ablation)."""
+    kw = risk_options(task)
+    return ZeroRisk() if kw is None else Risk(layout, **kw)
+
+
+def make_prior(task: Mapping) -> UserPrior:
+    """The user prior of ``task.prior`` (Eq. 4.1); keys the config lacks take ``UserPrior``'s defaults."""
+    pr = dict(task.get("prior") or {})
+    return UserPrior(**{k: pr[k] for k in ("scale", "window", "min_scale") if k in pr})
+
+
 def make_shared_control_env(cfg: Mapping, base, seed: int | None = None) -> SharedControlEnv:
     """The shared-control env over ``base`` (a :class:`WheelchairEnv`) from a plain config dict."""
     env_seed = int(cfg.get("seed", 0) if seed is None else seed)
@@ -161,14 +186,8 @@ def make_shared_control_env(cfg: Mapping, base, seed: int | None = None) -> Shar
                           seed=derive_seed(env_seed, *AUTONOMOUS_USER_TAG))
     user.seed_tag = AUTONOMOUS_USER_TAG
     noise = make_user_noise(user_cfg, env_seed)
-    rk = dict(task.get("risk") or {})
-    if rk.get("enabled", True):
-        risk = Risk(base.sim.layouts["sonar"], min_safety_range=float(rk.get("min_safety_range", 0.25)),
-                    reverse=str(rk.get("reverse", "rear_side")))
-    else:
-        risk = ZeroRisk()
-    pr = dict(task.get("prior") or {})
-    prior = UserPrior(scale=pr.get("scale", 0.3), window=pr.get("window"))
+    risk = make_risk(task, base.sim.layouts["sonar"])
+    prior = make_prior(task)
     entries = task.get("observation")
     if not entries:
         raise ValueError("config task.observation is empty: list the shared-control observation entries")
@@ -196,17 +215,11 @@ def make_person_shared_control_env(cfg: Mapping, base, command: Transform) -> Sh
     if "sonar" not in base.sim.layouts:
         raise ValueError(f"shared control needs the sonar range sensors (sensors=sonar); this env has {sorted(base.sim.layouts)}")
     task = cfg.get("task", {}) or {}
-    rk = dict(task.get("risk") or {})
-    if rk.get("enabled", True):
-        risk = Risk(base.sim.layouts["sonar"], min_safety_range=float(rk.get("min_safety_range", 0.25)),
-                    reverse=str(rk.get("reverse", "rear_side")))
-    else:
-        risk = ZeroRisk()
-    pr = dict(task.get("prior") or {})
+    risk = make_risk(task, base.sim.layouts["sonar"])
     entries = task.get("observation")
     if not entries:
         raise ValueError("config task.observation is empty: list the shared-control observation entries")
-    transforms = [command, risk, UserPrior(scale=pr.get("scale", 0.3), window=pr.get("window")), ObservationAssembler(entries)]
+    transforms = [command, risk, make_prior(task), ObservationAssembler(entries)]
     history = int((cfg.get("sensors", {}) or {}).get("history", 1))
     if history < 1:
         raise ValueError(f"sensors.history must be >= 1, got {history}")

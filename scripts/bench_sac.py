@@ -30,14 +30,21 @@ other processes on a busy machine disturb less (they still share caches and memo
 Targets (issues): (b) >= 1.5 x (c) in updates/s; (u) at most 15% more time per update than (b).
 
     python scripts/bench_sac.py [--repeats 7] [--updates 200] [--warmup 30] [--compile] [--ablate]
-                                [--no-sb3] [--no-uc] [--buffer 100000] [--threads 1]
+                                [--no-sb3] [--no-uc] [--buffer 100000] [--threads 1] [--device cpu|cuda]
+                                [--out docs/results/bench_sac_<device>.md]
+
+``--device cuda``: the wcrl variants run as ``train.device=cuda`` does it (networks, optimizers and the
+replay storage on the GPU; each timed round ends with ``torch.cuda.synchronize``) and SB3 with
+``device="cuda"``, on the same card; ``--out`` writes the table with the card's (or CPU's) name.
 """
 from __future__ import annotations
 
 import argparse
+import platform
 import statistics
 import time
 import warnings
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -50,10 +57,12 @@ UC_TARGET = 1.15  # max time per update of (u) / (b)
 
 
 # ------------------------------------------------------------------------------------ wcrl
-def make_wcrl(loss_cls, buffer_size: int, seed: int, fused_adam: bool = True, fused_update: bool = True, **loss_kwargs):
+def make_wcrl(loss_cls, buffer_size: int, seed: int, fused_adam: bool = True, fused_update: bool = True,
+              device: str | torch.device = "cpu", **loss_kwargs):
     """Loss, optimizers, target updater and filled buffer exactly as wcrl.algos / wcrl.train set them up
     (by default; ``fused_adam`` / ``fused_update`` False for the ablation); returns ``run(n)`` doing n
-    ``wcrl.train.Trainer._update``, and the loss."""
+    ``wcrl.train.Trainer._update``, and the loss. ``device``: as ``train.device`` does it (networks built
+    on the CPU then moved, before the optimizers; the replay storage on the device)."""
     from tensordict import TensorDict
     from torchrl.data import Bounded, LazyTensorStorage, ReplayBuffer
     from torchrl.objectives import SoftUpdate
@@ -70,6 +79,9 @@ def make_wcrl(loss_cls, buffer_size: int, seed: int, fused_adam: bool = True, fu
                     loss_function="l2", alpha_init=1.0, target_entropy="auto", **loss_kwargs)
     loss.make_value_estimator(gamma=GAMMA)
     updater = (FusedSoftUpdate if fused_update else SoftUpdate)(loss, tau=TAU)
+    device = torch.device(device)
+    if device.type != "cpu":
+        loss.to(device)
     optimizers = {name: torch.optim.Adam(params, lr=LR, fused=fused_adam)
                   for name, params in param_groups(loss).items()}
     g = torch.Generator().manual_seed(seed)
@@ -87,7 +99,7 @@ def make_wcrl(loss_cls, buffer_size: int, seed: int, fused_adam: bool = True, fu
         "next": {"observation": torch.randn(n, OBS, generator=g), "reward": torch.randn(n, 1, generator=g),
                  "done": done, "terminated": done.clone(), **prior()},
     }, [n])
-    buffer = ReplayBuffer(storage=LazyTensorStorage(n), batch_size=BATCH)
+    buffer = ReplayBuffer(storage=LazyTensorStorage(n, device=device), batch_size=BATCH)
     buffer.extend(data.select(*loss.in_keys, strict=False))
     trainer = SimpleNamespace(buffer=buffer, loss=loss, optimizers=optimizers, updates=0,
                               cfg=SimpleNamespace(train=SimpleNamespace(grad_clip=None)),
@@ -96,12 +108,14 @@ def make_wcrl(loss_cls, buffer_size: int, seed: int, fused_adam: bool = True, fu
     def run(steps: int) -> None:
         for _ in range(steps):
             Trainer._update(trainer)
+        if device.type == "cuda":
+            torch.cuda.synchronize(device)  # the timed work is the GPU's, not only its launch
 
     return run, loss
 
 
 # ------------------------------------------------------------------------------------ SB3
-def make_sb3(buffer_size: int, seed: int):
+def make_sb3(buffer_size: int, seed: int, device: str | torch.device = "cpu"):
     import gymnasium as gym
     from stable_baselines3 import SAC
     from stable_baselines3.common.logger import configure
@@ -118,7 +132,7 @@ def make_sb3(buffer_size: int, seed: int):
 
     model = SAC("MlpPolicy", _Env(), learning_rate=LR, buffer_size=buffer_size, learning_starts=0, batch_size=BATCH,
                 tau=TAU, gamma=GAMMA, ent_coef="auto", target_entropy="auto",
-                policy_kwargs=dict(net_arch=list(HIDDEN)), device="cpu", seed=seed)
+                policy_kwargs=dict(net_arch=list(HIDDEN)), device=str(device), seed=seed)
     model.set_logger(configure(None, []))
     rb = model.replay_buffer
     rng = np.random.default_rng(seed)
@@ -131,6 +145,8 @@ def make_sb3(buffer_size: int, seed: int):
 
     def run(steps: int) -> None:
         model.train(gradient_steps=steps, batch_size=BATCH)
+        if torch.device(device).type == "cuda":
+            torch.cuda.synchronize(torch.device(device))
 
     return run, model
 
@@ -152,6 +168,9 @@ def main(argv=None) -> dict:
     ap.add_argument("--no-uc", action="store_true", help="skip the user-compliant SAC loss (u)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--device", default="cpu", help="cpu | cuda | cuda:N: wcrl's networks, optimizers and replay storage "
+                    "(train.device) and SB3's device")
+    ap.add_argument("--out", type=Path, default=None, help="also write the table as Markdown (with the machine) here")
     ap.add_argument("--matmul-precision", choices=("highest", "high", "medium"), default="highest",
                     help="torch.set_float32_matmul_precision for every variant, SB3 included (train.matmul_precision); "
                          "medium: bf16 matmuls (AMX / AVX-512 BF16 CPUs), fp32 accumulation")
@@ -159,33 +178,36 @@ def main(argv=None) -> dict:
 
     torch.set_num_threads(args.threads)
     torch.set_float32_matmul_precision(args.matmul_precision)
+    from wcrl.collection import resolve_device
+
+    dev = resolve_device(args.device)
     warnings.filterwarnings("ignore", category=UserWarning)
     from torchrl.objectives import SACLoss
 
     from wcrl.losses import FastSACLoss, UserCompliantSACLoss
 
     variants: dict = {}  # name -> run(n_updates)
-    variants["(a) wcrl + TorchRL SACLoss"], loss_a = make_wcrl(SACLoss, args.buffer, args.seed)
-    variants["(b) wcrl + FastSACLoss"], loss_b = make_wcrl(FastSACLoss, args.buffer, args.seed)
+    variants["(a) wcrl + TorchRL SACLoss"], loss_a = make_wcrl(SACLoss, args.buffer, args.seed, device=dev)
+    variants["(b) wcrl + FastSACLoss"], loss_b = make_wcrl(FastSACLoss, args.buffer, args.seed, device=dev)
     assert loss_b.fast_path_reason() is None, loss_b.fast_path_reason()
     uc_key = "(u) wcrl + UserCompliantSACLoss"
     if not args.no_uc:
-        variants[uc_key], loss_u = make_wcrl(UserCompliantSACLoss, args.buffer, args.seed, delta=0.5)
+        variants[uc_key], loss_u = make_wcrl(UserCompliantSACLoss, args.buffer, args.seed, device=dev, delta=0.5)
         assert loss_u.fast_path_reason() is None, loss_u.fast_path_reason()
     if args.compile:
         t0 = time.perf_counter()
-        variants["(b') wcrl + FastSACLoss(compile)"], _ = make_wcrl(FastSACLoss, args.buffer, args.seed, compile=True)
+        variants["(b') wcrl + FastSACLoss(compile)"], _ = make_wcrl(FastSACLoss, args.buffer, args.seed, device=dev, compile=True)
         variants["(b') wcrl + FastSACLoss(compile)"](1)
         print(f"compile: first update {time.perf_counter() - t0:.1f} s")
     if args.ablate:
-        variants["(b1) (b) with plain Adam"], _ = make_wcrl(FastSACLoss, args.buffer, args.seed, fused_adam=False)
-        variants["(b2) (b) with TorchRL SoftUpdate"], _ = make_wcrl(FastSACLoss, args.buffer, args.seed, fused_update=False)
-        variants["(b3) (b) with both"], _ = make_wcrl(FastSACLoss, args.buffer, args.seed, fused_adam=False,
+        variants["(b1) (b) with plain Adam"], _ = make_wcrl(FastSACLoss, args.buffer, args.seed, device=dev, fused_adam=False)
+        variants["(b2) (b) with TorchRL SoftUpdate"], _ = make_wcrl(FastSACLoss, args.buffer, args.seed, device=dev, fused_update=False)
+        variants["(b3) (b) with both"], _ = make_wcrl(FastSACLoss, args.buffer, args.seed, device=dev, fused_adam=False,
                                                   fused_update=False)
     sb3_key = "(c) Stable-Baselines3 SAC"
     if not args.no_sb3:
         try:
-            variants[sb3_key], model = make_sb3(args.buffer, args.seed)
+            variants[sb3_key], model = make_sb3(args.buffer, args.seed, device=dev)
         except ImportError:
             print("stable-baselines3 not installed (pip install stable-baselines3): skipping (c)")
         else:
@@ -195,7 +217,7 @@ def main(argv=None) -> dict:
     torch.set_num_threads(args.threads)  # in case an import changed it
     print(f"torch {torch.__version__}, {torch.get_num_threads()} thread(s), float32 matmul precision "
           f"{torch.get_float32_matmul_precision()}; batch {BATCH}, {args.updates} updates x {args.repeats} interleaved "
-          f"rounds per variant")
+          f"rounds per variant; device {dev} ({machine(dev)})")
 
     for run in variants.values():
         run(args.warmup)
@@ -238,7 +260,31 @@ def main(argv=None) -> dict:
         verdict = "PASS" if ratio >= TARGET else "FAIL"
         print(f"{verdict}: wcrl + FastSACLoss at {ratio:.2f} x SB3's updates/s (target >= {TARGET} x)")
     print(f"(b) / (a) = {med[names[1]] / med[names[0]]:.2f}")
+    if args.out:
+        sb3 = med.get(sb3_key)
+        rows = [f"`python scripts/bench_sac.py --device {args.device} --repeats {args.repeats} --updates {args.updates}`"
+                f" on {machine(dev)}: torch {torch.__version__}, {torch.get_num_threads()} CPU thread(s), float32 matmul "
+                f"precision {torch.get_float32_matmul_precision()}, batch {BATCH}, medians of {args.repeats} interleaved rounds.",
+                "", "| training step | updates/s | ms/update | x SB3 |", "|---|---|---|---|"]
+        for k in names:
+            rows.append(f"| {k} | {med[k]:.1f} | {1e3 / med[k]:.2f} | {f'{med[k] / sb3:.2f}' if sb3 else '-'} |")
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text("\n".join(rows) + "\n")
+        print(f"wrote {args.out}")
     return out
+
+
+def machine(device: torch.device) -> str:
+    """The card's name on a GPU, else the CPU's model name."""
+    if device.type == "cuda":
+        return torch.cuda.get_device_name(device)
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
 
 
 if __name__ == "__main__":

@@ -22,7 +22,7 @@ FAR = 3.0  # a range outside both danger zones
 
 
 def test_table_3_1_defaults():
-    assert CFG.alpha == -0.25 and CFG.d_min == 0.1
+    assert CFG.alpha == -0.05 and CFG.d_min == 0.1  # Table 3.1 prints alpha -0.25 (conf/task/autonomous.yaml, docs/decisions.md)
     assert CFG.beta1 == -0.25 and CFG.beta2 == -0.125
     assert CFG.goal_reward == 100.0 and CFG.time_penalty == -0.1 and CFG.crash_reward == -100.0
 
@@ -156,7 +156,7 @@ def test_navigation_task_last_subgoal_terminates_with_goal_reward():
             if res.goal_reached:
                 # goal reward included: l_d * progress + l_s * r_s + l_g * 100 + t_p
                 r_s = sensor_reward(res.clearance, task.reward_cfg)
-                expected = 5.0 * (prev_d - d) + r_s + 100.0 - 0.1
+                expected = 5.0 * (prev_d - d) + task.reward_cfg.l_s * r_s + 100.0 - 0.1
                 assert res.reward == pytest.approx(expected, abs=1e-9)
                 assert res.reward > 99.0
                 reached.append((step, res.subgoal_index, res.terminated))

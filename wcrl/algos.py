@@ -5,7 +5,7 @@ exploration policy the collector runs, the deterministic policy for evaluation, 
 (instantiated from ``algo.loss`` with Hydra, so swapping the loss is one config choice), the
 target-network updater and optionally a per-batch hook (``on_collect``: DQN's epsilon schedule).
 Env transforms an algorithm needs (DQN: :class:`wcrl.envs.DiscreteActions`) are listed in
-``algo.env_transforms`` and applied by :func:`wcrl.train.make_train_env` to the training and the
+``algo.env_transforms`` and applied by :func:`wcrl.envs.factory.make_train_env` to the training and the
 evaluation env. The training loop (:mod:`wcrl.train`) is generic over these parts and builds one
 optimizer per parameter group of the loss (:func:`param_groups`).
 """

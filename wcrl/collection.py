@@ -52,12 +52,14 @@ from the new seed. Runs with worker processes are not bit-reproducible (the poli
 from __future__ import annotations
 
 import os
+import sys
 from typing import Any, Callable
 
 import numpy as np
 import torch
 
 COLLECTORS = ("sync", "async", "multi")
+SWITCH_INTERVAL = 5e-4  # s, the GIL switch interval of a collector worker
 
 
 def resolve_device(spec: Any) -> torch.device:
@@ -135,6 +137,9 @@ class EnvFactory:
 
         register_resolvers()
         torch.set_num_threads(1)
+        # the worker's main thread steps PyBullet (which keeps the GIL); TorchRL's weight receiver thread gets it
+        # within this interval instead of Python's 5 ms, so the learner's push_weights waits ~1 ms, not ~6
+        sys.setswitchinterval(SWITCH_INTERVAL)
         return self.make(OmegaConf.create(self.cfg), self.num_envs, self.seed, worlds=self.worlds)
 
 
@@ -191,6 +196,6 @@ class UpdateCredit:
 
     def __call__(self, frames: int) -> int:
         self.credit += self.utd * int(frames)
-        n = int(np.floor(self.credit + 1e-9))
-        self.credit -= n
+        n = int(np.floor(self.credit + 1e-9))  # 1e-9: 0.999999... from rounding is a whole update
+        self.credit = max(0.0, self.credit - n)
         return n

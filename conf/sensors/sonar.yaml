@@ -10,6 +10,7 @@ range_sensors:
     min_range: 0.03
     rays_per_cone: 7
     rows: 1
+    row_spread_deg: 10.0  # vertical half-angle covered by the rows when rows > 1
     noise_std: 0.0
 history: 1
 max_goal_distance: 10.0

@@ -25,11 +25,13 @@ user_model:
 prior:
   scale: 0.3
   window: null
+  min_scale: 0.05             # window: the fitted std is at least this
 # State risk of the user's command (Sec. 4.3.3, Eq. 4.10-4.11): reverse = rear_side | zero | max
 # (envs/risk.py); enabled: false writes risk = 0 (the no-risk ablation of Fig. 4.7).
 risk:
   min_safety_range: ${task.reward.min_safety_range}
   reverse: rear_side
+  side_deg: 75.0               # sonars at |bearing| >= this count as side sonars (envs/risk.py)
   enabled: true
 # The shared-control agent's 17 normalised values (Sec. 4.4): 11 sonars, v and w from odometry, the
 # user's (noisy) command, its risk. No IMU and no goal: the agent never sees the user's goal.

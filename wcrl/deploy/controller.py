@@ -227,10 +227,10 @@ class DeploymentController:
         self.assembler = ObservationAssembler(entries)
         sizes = {"sonar": self.cfg.n_sonars, "velocity": 2, "user_action": 2, "risk": 2}
         self.assembler._build(Composite({k: Unbounded(shape=(n,)) for k, n in sizes.items()}))
-        rk = dict(risk or {})
-        self.risk = None
-        if rk.get("enabled", True):
-            self.risk = Risk(layout, min_safety_range=float(rk.get("min_safety_range", 0.25)), reverse=str(rk.get("reverse", "rear_side")))
+        from wcrl.envs.shared_control import risk_options
+
+        kw = risk_options({"risk": dict(risk or {})})  # the training env's reading of task.risk
+        self.risk = None if kw is None else Risk(layout, **kw)
         from wcrl.safety import SafetyFilter
 
         self.safety = None

@@ -15,6 +15,7 @@
 """
 from __future__ import annotations
 
+import copy
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -136,7 +137,7 @@ def load_policy(checkpoint: str | os.PathLike | StoredPolicy, world: DictConfig 
     from wcrl.safe_config import get_builder
 
     stored = checkpoint if isinstance(checkpoint, StoredPolicy) else open_checkpoint(checkpoint, what)
-    cfg = stored.cfg.copy()
+    cfg = copy.deepcopy(stored.cfg)  # the stored config stays as read
     OmegaConf.set_struct(cfg, False)
     if require_mode is not None:
         mode = OmegaConf.select(cfg, "task.reward.mode")

@@ -42,7 +42,7 @@ METRICS = ("steps", "time_s", "step_ratio", "goals_reached", "n_goals", "goal_su
            "collisions", "reward", "mean_clearance_m", "min_clearance_m", "end", "agreeability", "safety_stops")
 
 #: the per-step keys an :class:`Episode` keeps (those the env provides): from ``next`` ...
-NEXT_KEYS = ("reward", "clearance", "crash", "subgoal_index", "true_pose")
+NEXT_KEYS = ("reward", "clearance", "crash", "subgoal_index", "true_pose", "imu")
 #: ... and from the step's input (what the driver decided on)
 ROOT_KEYS = ("action", "user_action", "safety_stop")
 
@@ -247,15 +247,18 @@ def _mean(x: torch.Tensor, precision: str) -> float:
     return _total(x, precision) / x.numel()
 
 
-def end_reason(crashed: bool, terminated: bool, reached: int, n_goals: int, steps: int, max_steps: int) -> str:
-    """Why an episode ended: ``crash``, ``success`` (every subgoal), ``overturn`` (any other terminal
-    state: the env does not tell an overturn from a terminating stuck), ``max_steps`` or ``stuck``."""
+def end_reason(crashed: bool, terminated: bool, reached: int, n_goals: int, steps: int, max_steps: int,
+               tilt_deg: float | None = None, overturn_deg: float = 30.0) -> str:
+    """Why an episode ended: ``crash``, ``success`` (every subgoal), ``overturn`` (a terminal state with
+    the last roll or pitch past ``overturn_deg``), ``stuck`` (any other terminal state: the stuck rule
+    ends an episode; also a truncation before ``max_steps``) or ``max_steps``. Without ``tilt_deg``
+    a terminal state other than crash and success counts as ``overturn``."""
     if crashed:
         return "crash"
     if terminated and reached >= n_goals:
         return "success"
     if terminated:
-        return "overturn"
+        return "stuck" if tilt_deg is not None and tilt_deg <= overturn_deg else "overturn"
     if steps >= max_steps:
         return "max_steps"
     return "stuck"
@@ -290,7 +293,8 @@ def episode_metrics(ep: Episode, dt: float, max_steps: int, precision: str = "fl
         "full_success": reached >= n_goals and not crashed, "crash": crashed, "collisions": int(crash.sum()),
         "reward": _total(nx["reward"], precision),
         "mean_clearance_m": _mean(clear, precision), "min_clearance_m": float(clear.min()),
-        "end": end_reason(crashed, ep.terminated, reached, n_goals, steps, max_steps),
+        "end": end_reason(crashed, ep.terminated, reached, n_goals, steps, max_steps,
+                          math.degrees(float(nx["imu"].reshape(steps, -1)[-1, :2].abs().max())) if "imu" in nx else None),
         "agreeability": psi,
         "safety_stops": int(ep.root["safety_stop"].sum()) if "safety_stop" in ep.root else 0,
     }

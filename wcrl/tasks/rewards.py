@@ -1,7 +1,8 @@
 """Reward functions: autonomous navigation (Eq. 3.18-3.21, Table 3.1) and shared control
 (Eq. 4.13-4.14), with the errata of docs/thesis_notes.md §3 applied.
 
-Errata and choices (each constant here is configuration, ``conf/task/*.yaml``):
+Errata and choices (each constant here is configuration: ``conf/task/*.yaml`` is the source, the
+defaults of :class:`RewardConfig` mirror it, tests/test_defaults.py):
 - Table 3.1 prints r_crash = 100 and t_p = -0.1 under "- t_p": crash *replaces* the step reward by
   ``crash_reward = -100`` and the time term *adds* ``time_penalty = -0.1`` every step.
 - d_min = 0.1 m cannot be met in one 0.05 s step (0.034 m at full speed), so the "not moving"
@@ -29,9 +30,9 @@ class RewardConfig:
     mode: str = "autonomous"  # autonomous (Eq. 3.18) | shared_control (Eq. 4.13)
     # --- Eq. 3.18-3.21, Table 3.1
     l_d: float = 5.0
-    l_s: float = 1.0
+    l_s: float = 0.25  # danger-zone weight (not in the thesis; docs/decisions.md "Reward constants")
     l_g: float = 1.0
-    alpha: float = -0.25  # not-moving penalty of Eq. 3.19
+    alpha: float = -0.05  # not-moving penalty of Eq. 3.19 (Table 3.1 prints -0.25; docs/decisions.md)
     d_min: float = 0.1  # m, over d_min_window steps
     d_min_window: int = 20
     beta1: float = -0.25
