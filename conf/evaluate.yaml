@@ -17,6 +17,7 @@ eval:
   yaw_jitter_deg: 5.0
   max_steps: null          # null: the world's max_steps
   latency_samples: 1000
+  num_envs: null           # chairs run side by side (a natively batched env; episodes are seeded per chair): null = one
   draw_episodes: 3         # trajectories drawn per scenario
 hydra:
   run:

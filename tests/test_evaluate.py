@@ -263,3 +263,14 @@ def test_turn_window_script():
     assert mod.main(["--at", "14.8,3.15", "--crash-range", "0"] + cw)["feasible"] == 9
     with pytest.raises(SystemExit):
         mod.main(["--at", "14.8,2.75", "--from", "0", "--to", "90", "--crash-range", "-1"])
+
+
+def test_evaluate_runs_chairs_side_by_side(tiny_checkpoint, tmp_path):
+    """eval.num_envs: the episodes of a scenario run on a natively batched env (seeded per chair)."""
+    from wcrl.evaluate import evaluate
+
+    cfg = compose("evaluate", [f"checkpoint={tiny_checkpoint}", "eval.episodes=3", "eval.num_envs=2", "eval.max_steps=20",
+                               "eval.latency_samples=5", "eval.scenarios=[sc1]"])
+    res = evaluate(cfg, tmp_path)
+    assert res["summary"][0]["episodes"] == 3
+    assert len((tmp_path / "eval_episodes.csv").read_text().strip().splitlines()) == 4

@@ -46,6 +46,8 @@ def load_policy(checkpoint: str | Path, world: DictConfig | None = None, task_ov
 def decision_latency(policy, env, samples: int = 1000) -> dict[str, float]:
     """p50 / p99 wall time of one policy decision at batch 1 (no env step), and the rate."""
     td = env.reset()
+    if td.batch_size:  # a batched env: one chair's input
+        td = td[:1]
     times = []
     with torch.no_grad():
         for i in range(samples + 20):
@@ -142,7 +144,8 @@ def evaluate(cfg: DictConfig, out_dir: Path) -> dict:
     overrides = eval_task_overrides(e)
     if e.max_steps:
         overrides["max_steps"] = int(e.max_steps)
-    env, policy, pcfg = load_policy(cfg.checkpoint, cfg.world, overrides)
+    num_envs = e.get("num_envs")
+    env, policy, pcfg = load_policy(cfg.checkpoint, cfg.world, overrides, int(num_envs) if num_envs else None)
     env.set_seed(int(cfg.seed))
     name = pcfg.algo.name
     if e.safety:

@@ -220,6 +220,7 @@ class Trainer:
             for module in (self.parts.policy, self.parts.eval_policy):  # parts outside the loss (DQN's epsilon)
                 module.to(self.device)
         self._eval_mirror = None  # the CPU copy of the evaluation policy (a GPU learner)
+        self.collector = None  # the TorchRL collector of the last run() (shut down when it returns)
         lr = cfg.algo.lr
         self.optimizers = {
             name: torch.optim.Adam(params, lr=float(lr[name] if isinstance(lr, DictConfig) else lr), fused=bool(t.get("fused_optimizer", False)))

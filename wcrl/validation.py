@@ -248,7 +248,11 @@ def _evaluate(cfg) -> None:
     str_list(cfg, "eval.scenarios")
     boolean(cfg, "eval.safety")
     number(cfg, "eval.safety_range", 0.0, 10.0, lo_open=True)
+    number(cfg, "eval.safety_horizon", 0.0, 10.0, lo_open=True)
+    number(cfg, "eval.safety_stop_clearance", 0.0, 1.0)
+    integer(cfg, "eval.safety_resamples", 0, 1000)
     integer(cfg, "eval.latency_samples", 1, 10 ** 7)
+    integer(cfg, "eval.num_envs", 1, 256, optional=True)
 
 
 def _evaluate_shared(cfg) -> None:
