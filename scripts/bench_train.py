@@ -17,7 +17,8 @@ thread in the learner.
 Each variant runs in a fresh Python process (no shared state, threads or PyBullet clients between
 them), one after the other. Reported per variant: ``wall`` = that process from start to exit
 (interpreter, imports, env construction, worker start-up, training: what a researcher waits for);
-over the learning phase (from the first gradient update to the end) env steps/s and updates/s.
+over the learning phase (from the first gradient update to the end) env steps/s and updates/s; the CPU
+seconds of the training process and of its collector workers (where the work goes, whatever else runs).
 Ratios: each mode's learning-phase env steps/s over the ``sync`` loop's on the same device (target
 >= 1.4 x for ``async`` on 2 cores), and SB3's wall over each wcrl variant's on the same device
 (target >= 2 x on the CPU). ``--out`` also writes the table as Markdown (with the machine) for
@@ -91,7 +92,7 @@ def child_wcrl(a) -> dict:
     learn_s = max(1e-9, t_end - t0)
     return {"steps": steps, "updates": updates, "startup_s": t_built - _T_START, "learn_s": learn_s,
             "learn_steps_per_s": (steps - marks.get("step", steps)) / learn_s, "updates_per_s": updates / learn_s,
-            "device_name": _device_name(trainer.device.type)}
+            "device_name": _device_name(trainer.device.type), **_cpu_seconds()}
 
 
 def child_sb3(a) -> dict:
@@ -136,7 +137,15 @@ def child_sb3(a) -> dict:
     steps, updates = int(model.num_timesteps), int(model._n_updates)
     return {"steps": steps, "updates": updates, "startup_s": t_built - _T_START, "learn_s": learn_s,
             "learn_steps_per_s": (steps - marks.get("step", steps)) / learn_s, "updates_per_s": updates / learn_s,
-            "device_name": _device_name(device), "gradient_steps": grad_steps}
+            "device_name": _device_name(device), "gradient_steps": grad_steps, **_cpu_seconds()}
+
+
+def _cpu_seconds() -> dict:
+    """CPU seconds (user + system) of this process and of its finished children (the collector's workers)."""
+    import resource
+
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return {"cpu_s": own.ru_utime + own.ru_stime, "cpu_s_workers": kids.ru_utime + kids.ru_stime}
 
 
 def _device_name(kind: str) -> str:
@@ -199,18 +208,21 @@ def table(results: list[dict], a) -> str:
         f"{a.init_random} random warm-up steps, UTD {a.utd}, batch {a.batch}, 2 x 256 networks, one torch thread in "
         f"the learner; machine: {_cpu_name()}, {_cores()} cores{', ' + ', '.join(n for n in names if n != _cpu_name()) if len(names) > 1 else ''}; "
         f"torch {torch.__version__}, Python {platform.python_version()}. wall = the whole process (start-up included); "
-        "steps/s and updates/s over the learning phase (first update to the end).",
+        "steps/s and updates/s over the learning phase (first update to the end); CPU s of the training "
+        "process and of the collector's worker processes (less disturbed by other load than wall-clock).",
         "",
-        "| variant | device | wall s | env steps/s | updates/s | x sync steps/s | SB3 wall / wall |",
-        "|---|---|---|---|---|---|---|",
+        *([f"**{a.note}**", ""] if a.note else []),
+        "| variant | device | wall s | env steps/s | updates/s | x sync steps/s | SB3 wall / wall | CPU s: learner + workers |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in results:
         base, ref = sync.get(r["device"]), sb3.get(r["device"])
         x_sync = f"{r['learn_steps_per_s'] / base['learn_steps_per_s']:.2f}" if base and r["kind"] == "wcrl" else "-"
         x_sb3 = f"{ref['wall_s'] / r['wall_s']:.2f}" if ref else "-"
         dev = r["device"] if r["device"] == "cpu" else f"{r['device']} ({r['device_name']})"
+        cpu = f"{r['cpu_s']:.0f}" + (f" + {r['cpu_s_workers']:.0f}" if r.get("cpu_s_workers", 0) >= 0.5 else "")
         lines.append(f"| {_label(r)} | {dev} | {r['wall_s']:.1f} | {r['learn_steps_per_s']:.0f} | {r['updates_per_s']:.1f} "
-                     f"| {x_sync} | {x_sb3} |")
+                     f"| {x_sync} | {x_sb3} | {cpu} |")
     return "\n".join(lines) + "\n"
 
 
@@ -249,6 +261,7 @@ def main(argv=None) -> list[dict]:
     ap.add_argument("--eval", action="store_true", help="keep wcrl's final in-training evaluation")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=None, help="also write the table as Markdown here")
+    ap.add_argument("--note", default=None, help="a sentence written under the table (e.g. what else ran on the machine)")
     ap.add_argument("--child", choices=("wcrl", "sb3"), help=argparse.SUPPRESS)
     ap.add_argument("--mode", default="sync", help=argparse.SUPPRESS)
     ap.add_argument("--device", default="cpu", help=argparse.SUPPRESS)

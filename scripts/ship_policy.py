@@ -40,11 +40,13 @@ from wcrl.train import plot_history
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def evaluate_shipped(dest: Path, worlds: list[str], episodes: int, max_steps: int | None = None) -> dict:
+def evaluate_shipped(dest: Path, worlds: list[str], episodes: int, max_steps: int | None = None,
+                     num_envs: int | None = None) -> dict:
     """Evaluate ``dest/policy.pt`` on each world into ``dest/eval_<world>/``; the provenance entry."""
     evals = {}
     for world in worlds:
-        res = evaluate(eval_config(str(dest / "policy.pt"), world, episodes, False, max_steps=max_steps), dest / f"eval_{world}")
+        res = evaluate(eval_config(str(dest / "policy.pt"), world, episodes, False, max_steps=max_steps,
+                                   overrides=[f"eval.num_envs={num_envs}"] if num_envs else None), dest / f"eval_{world}")
         evals[world] = {"episodes": episodes, "summary": res["summary"], "latency": res["latency"]}
         if max_steps:
             evals[world]["max_steps"] = max_steps
@@ -73,7 +75,7 @@ def _write_shipment(dest: Path, args, ckpt: dict, last: dict) -> dict:
     # the learning curve from the run's full history (the run may have been stopped before its end)
     plot_history(last["history"], dest / "learning_curve.png", f"{args.name}: {last['algo']} on {cfg0.world.name} (seed {cfg0.seed})",
                  int(cfg0.train.eval_episodes))
-    evals = evaluate_shipped(dest, args.worlds, args.episodes, args.max_steps)
+    evals = evaluate_shipped(dest, args.worlds, args.episodes, args.max_steps, getattr(args, "num_envs", None))
     cfg = cfg0
     shared = OmegaConf.select(cfg, "task.reward.mode") == "shared_control"
     prov = {
@@ -119,6 +121,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--episodes", type=int, default=20)
     ap.add_argument("--worlds", nargs="*", default=["wst_train", "wst_unseen"])
     ap.add_argument("--max-steps", type=int, default=None, help="episode step limit (default: the world's)")
+    ap.add_argument("--num-envs", type=int, default=None, help="chairs run side by side in the evaluations")
     ap.add_argument("--policies-dir", default=str(ROOT / "policies"), help="where policies/<name> and manifest.yaml live")
     args = ap.parse_args(argv)
     if args.reevaluate:

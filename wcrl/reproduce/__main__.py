@@ -32,6 +32,8 @@ def _ch3_common(p: argparse.ArgumentParser, episodes: int, out: Path) -> None:
     p.add_argument("--max-steps", type=int, default=None, help="episode step limit (default: the world's max_steps)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=str(out), help=f"output folder (default {out})")
+    p.add_argument("--num-envs", type=int, default=None,
+                   help="chairs run side by side per evaluation (a batched env, seeded per chair; default: one)")
     p.add_argument("--from", dest="from_", default=None, metavar="DIR",
                    help="a folder of training runs (python -m wcrl.train -m ... writes multirun/train/<algo>/<date>/) or one "
                         "run dir: every seed of every variant is evaluated, the seed chosen on wst_train is shown")

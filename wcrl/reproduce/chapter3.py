@@ -152,8 +152,9 @@ def table_3_5(results: dict, out: Path | None = None, note: bool = True) -> str:
 def _evaluate(ckpt: str, world: str, args, safety: bool, folder: Path, scenarios=None) -> list[dict]:
     from ..evaluate import evaluate
 
+    n = getattr(args, "num_envs", None)
     res = evaluate(eval_config(ckpt, world, args.episodes, safety, seed=args.seed, max_steps=args.max_steps,
-                               scenarios=scenarios), folder)
+                               scenarios=scenarios, overrides=[f"eval.num_envs={n}"] if n else None), folder)
     return attach_counts(res["summary"], folder)
 
 

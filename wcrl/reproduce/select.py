@@ -27,7 +27,7 @@ def candidates(run_dir: Path) -> list[Path]:
 
 
 def select(run_dir: str | Path, episodes: int = 10, seed: int = 0, out: str | Path | None = None,
-           max_steps: int | None = None) -> dict:
+           max_steps: int | None = None, num_envs: int | None = None) -> dict:
     """Evaluate every candidate of ``run_dir`` on wst_train and return ``{"chosen": path, "rows": [...]}``."""
     from ..evaluate import evaluate
 
@@ -39,7 +39,8 @@ def select(run_dir: str | Path, episodes: int = 10, seed: int = 0, out: str | Pa
     rows, best, best_score = [], None, None
     for path in cands:
         res = evaluate(eval_config(str(path), "wst_train", episodes, False, seed=seed, max_steps=max_steps,
-                                   scenarios=["sc1", "sc2"], overrides=["eval.latency_samples=10"]),
+                                   scenarios=["sc1", "sc2"], overrides=["eval.latency_samples=10"]
+                                   + ([f"eval.num_envs={num_envs}"] if num_envs else [])),
                        out / "select" / path.stem)
         score = selection_score(res["summary"])
         by = {r["scenario"]: r for r in res["summary"]}
@@ -72,9 +73,10 @@ def add_parser(sub) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-steps", type=int, default=None)
     p.add_argument("--out", default=None, help="where select.md goes (default: the run dir)")
+    p.add_argument("--num-envs", type=int, default=None, help="chairs run side by side per evaluation")
 
 
 def main(args: argparse.Namespace) -> dict:
     if args.episodes < 1:
         raise SystemExit("error: --episodes must be >= 1")
-    return select(args.run, args.episodes, args.seed, args.out, args.max_steps)
+    return select(args.run, args.episodes, args.seed, args.out, args.max_steps, args.num_envs)
