@@ -25,7 +25,7 @@ clipped to [-1, 1] (documented behaviour); a NaN or infinite action raises ``Val
 
 ``num_envs=N`` makes the env natively batched (batch size [N]): N chairs, one PyBullet client
 each, stepped in turn in this process and returned as one TensorDict. TorchRL's per-step cost is
-then paid once per N chairs (scripts/bench_env.py); partial resets follow TorchRL's ``"_reset"``
+then paid once per N chairs (scripts/bench/bench_env.py); partial resets follow TorchRL's ``"_reset"``
 convention. ``SerialEnv`` / ``ParallelEnv`` over unbatched envs work as well.
 """
 from __future__ import annotations

@@ -61,9 +61,9 @@ loss_alpha becomes the dual-ascent loss log_alpha (delta - D')). For SAC nothing
 work; the backward stays eager: its per-critic row groups have data-dependent sizes). On the 2-core
 Xeon (AVX-512) this was developed on it did not pay: the time is in the fp32 matmuls, which inductor
 also hands to MKL, and the first update compiles for several seconds. So it is off by default;
-``scripts/bench_sac.py --compile`` measures it on another CPU.
+``scripts/bench/bench_sac.py --compile`` measures it on another CPU.
 
-Speed (``scripts/bench_sac.py``, one thread, batch 256, 2 x 256 networks): the wcrl training step
+Speed (``scripts/bench/bench_sac.py``, one thread, batch 256, 2 x 256 networks): the wcrl training step
 runs about 1.7-1.8 x as many updates/s with this loss as with SACLoss. The floor is the matmul work:
 15 [256 x 256 x 256]-sized products per update (TorchRL's SACLoss does 16, Stable-Baselines3's
 SAC 18), the rest is memory traffic of the elementwise steps, the optimizer and the target update.

@@ -291,14 +291,14 @@ def test_config_builds_fast_loss():
 
 
 def test_bench_script_drives_the_trainers_own_update():
-    """scripts/bench_sac.py times ``wcrl.train.Trainer._update`` on a stand-in trainer: it must carry every
+    """scripts/bench/bench_sac.py times ``wcrl.train.Trainer._update`` on a stand-in trainer: it must carry every
     attribute the update reads (a new Trainer attribute that the bench lacks fails here, not in a bench run)."""
     import importlib.util
     from pathlib import Path
 
     from wcrl.losses.fast_sac import FastSACLoss
 
-    spec = importlib.util.spec_from_file_location("bench_sac", Path(__file__).resolve().parents[1] / "scripts" / "bench_sac.py")
+    spec = importlib.util.spec_from_file_location("bench_sac", Path(__file__).resolve().parents[1] / "scripts" / "bench" / "bench_sac.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     run, loss = mod.make_wcrl(FastSACLoss, 512, 0)

@@ -24,7 +24,10 @@ def fast_eval(monkeypatch):
     and no trajectory picture."""
     from wcrl.reproduce import chapter3, common
 
-    monkeypatch.setattr(chapter3, "eval_config", lambda *a, **k: common.eval_config(*a, **k, overrides=["eval.latency_samples=10"]))
+    def fast(*a, overrides=None, **k):
+        return common.eval_config(*a, **k, overrides=["eval.latency_samples=10", *(overrides or [])])
+
+    monkeypatch.setattr(chapter3, "eval_config", fast)
     monkeypatch.setattr("wcrl.render.save_world_png", lambda *a, **k: None)
 
 

@@ -151,7 +151,7 @@ def make_logger(cfg: DictConfig, log_dir: Path):
 
 
 # torch.set_float32_matmul_precision: highest = fp32 matmuls (PyTorch's default); medium lets the CPU
-# (oneDNN on AMX / AVX-512 BF16) or GPU multiply in bf16 with fp32 accumulation (scripts/bench_sac.py)
+# (oneDNN on AMX / AVX-512 BF16) or GPU multiply in bf16 with fp32 accumulation (scripts/bench/bench_sac.py)
 MATMUL_PRECISIONS = ("highest", "high", "medium")
 
 

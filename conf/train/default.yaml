@@ -34,6 +34,6 @@ collector: sync          # sync: env steps and updates alternate in this process
                          # num_envs / workers chairs each; async / multi keep utd_ratio exactly (policy <= 1 round stale)
 collector_workers: null  # multi: worker processes (null: the cores less one, a divisor of num_envs)
 matmul_precision: highest  # torch.set_float32_matmul_precision: highest (fp32) | high | medium (bf16 matmuls on
-                           # AMX / AVX-512 BF16 CPUs: ~1.4 x updates/s in scripts/bench_sac.py; not the default)
-fused_optimizer: true   # one fused Adam kernel per parameter group (scripts/bench_sac.py: ~+8 % updates/s)
+                           # AMX / AVX-512 BF16 CPUs: ~1.4 x updates/s in scripts/bench/bench_sac.py; not the default)
+fused_optimizer: true   # one fused Adam kernel per parameter group (scripts/bench/bench_sac.py: ~+8 % updates/s)
 progress_bar: true

@@ -67,7 +67,7 @@ def add_compound(client: int, boxes: list[Box], cylinders: list[Cylinder] = ()) 
     :data:`MAX_COMPOUND` children each.
 
     A few bodies instead of dozens keep the broadphase small: physics steps and sonar rays are
-    cheaper (scripts/bench_env.py). Returns the body ids (none when there is nothing to build).
+    cheaper (scripts/bench/bench_env.py). Returns the body ids (none when there is nothing to build).
     """
     items = [("box", b) for b in boxes] + [("cylinder", c) for c in cylinders]
     bodies = []

@@ -135,7 +135,7 @@ def wheelchair_urdf(params: RobotParams) -> str:
     ``caster_model="swivel"`` builds each caster as the real mechanism (a swivel joint about z with
     trail, then a free wheel joint); ``"ball"`` (the default) as a frictionless sphere, which rolls
     freely in every direction; the swivel chain costs ~20 % more physics time per step on the WST
-    track (scripts/bench_env.py robot.caster_model=swivel).
+    track (scripts/bench/bench_env.py robot.caster_model=swivel).
     """
     p = params
     cx, _, cz = p.chassis_center

@@ -127,7 +127,7 @@ class WheelchairSim:
         self._ray_to_com = np.concatenate([l.ends for l in self.layouts.values()]) - self._com_offset
         self._cmd = [0.0, 0.0]
         #: set to a dict to accumulate seconds spent in stepSimulation ("physics") and
-        #: rayTestBatch ("rays") (scripts/bench_env.py); None (default) costs nothing
+        #: rayTestBatch ("rays") (scripts/bench/bench_env.py); None (default) costs nothing
         self.profile: dict[str, float] | None = None
 
     # ------------------------------------------------------------------ setup

@@ -16,7 +16,7 @@ times a plain PyBullet loop (same world, same ray batch, random wheel speeds) as
 
 Targets (issue 2): >= 1000 env steps/s on one core; total <= 1.30 x raw.
 
-    python scripts/bench_env.py [--steps 4000] [--repeats 3] [--num-envs 8] [hydra overrides ...]
+    python scripts/bench/bench_env.py [--steps 4000] [--repeats 3] [--num-envs 8] [hydra overrides ...]
 """
 from __future__ import annotations
 

@@ -24,7 +24,7 @@ Ratios: each mode's learning-phase env steps/s over the ``sync`` loop's on the s
 (target >= 2 x on the CPU). ``--out`` also writes the table as Markdown (with the machine) for
 docs/performance.md.
 
-    python scripts/bench_train.py [--steps 20000] [--modes sync,async,multi] [--devices cpu|cuda|auto]
+    python scripts/bench/bench_train.py [--steps 20000] [--modes sync,async,multi] [--devices cpu|cuda|auto]
                                   [--no-sb3] [--workers N] [--eval] [--out docs/results/bench_train.md]
 """
 from __future__ import annotations
@@ -42,7 +42,7 @@ import sys  # noqa: E402
 import tempfile  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]  # the repo root (this file is in scripts/bench/)
 TAG = "BENCH_TRAIN_RESULT "
 ASYNC_TARGET = 1.4  # async / sync learning-phase env steps/s, 2 cores
 SB3_TARGET = 2.0  # SB3 wall / wcrl wall, CPU
@@ -203,7 +203,7 @@ def table(results: list[dict], a) -> str:
     sb3 = {r["device"]: r for r in results if r["kind"] == "sb3"}
     names = sorted({r["device_name"] for r in results})
     lines = [
-        f"`python scripts/bench_train.py --steps {a.steps}{' --eval' if a.eval else ''}"
+        f"`python scripts/bench/bench_train.py --steps {a.steps}{' --eval' if a.eval else ''}"
         f"{' --workers ' + str(a.workers) if a.workers else ''}`: {a.steps} env steps, {a.num_envs} chairs, "
         f"{a.init_random} random warm-up steps, UTD {a.utd}, batch {a.batch}, 2 x 256 networks, one torch thread in "
         f"the learner; machine: {_cpu_name()}, {_cores()} cores{', ' + ', '.join(n for n in names if n != _cpu_name()) if len(names) > 1 else ''}; "

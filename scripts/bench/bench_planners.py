@@ -12,7 +12,7 @@ One decision = what a driver does per control step to turn its inputs into a com
   batch 1, ``wcrl.evaluate.decision_latency`` (deterministic actor forward, no env step);
 - TEB: not implemented (no Python reference implementation; the thesis's rate is listed alone).
 
-    python scripts/bench_planners.py [--steps 400] [--samples 1000] [--threads 1] [--out FILE.md]
+    python scripts/bench/bench_planners.py [--steps 400] [--samples 1000] [--threads 1] [--out FILE.md]
 
 Prints a Markdown table: p50 / p99 ms per decision and the rate 1 / p50, with the thesis's rates
 (Sec. 3.5.2: TEB 7 Hz, DWA 13 Hz, RL 115 Hz, measured on the thesis's hardware, not this one).

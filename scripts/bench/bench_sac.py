@@ -29,7 +29,7 @@ clock (what the target is about); "per CPU-s" divides by this thread's CPU time 
 other processes on a busy machine disturb less (they still share caches and memory bandwidth).
 Targets (issues): (b) >= 1.5 x (c) in updates/s; (u) at most 15% more time per update than (b).
 
-    python scripts/bench_sac.py [--repeats 7] [--updates 200] [--warmup 30] [--compile] [--ablate]
+    python scripts/bench/bench_sac.py [--repeats 7] [--updates 200] [--warmup 30] [--compile] [--ablate]
                                 [--no-sb3] [--no-uc] [--buffer 100000] [--threads 1] [--device cpu|cuda]
                                 [--out docs/results/bench_sac_<device>.md]
 
@@ -262,7 +262,7 @@ def main(argv=None) -> dict:
     print(f"(b) / (a) = {med[names[1]] / med[names[0]]:.2f}")
     if args.out:
         sb3 = med.get(sb3_key)
-        rows = [f"`python scripts/bench_sac.py --device {args.device} --repeats {args.repeats} --updates {args.updates}`"
+        rows = [f"`python scripts/bench/bench_sac.py --device {args.device} --repeats {args.repeats} --updates {args.updates}`"
                 f" on {machine(dev)}: torch {torch.__version__}, {torch.get_num_threads()} CPU thread(s), float32 matmul "
                 f"precision {torch.get_float32_matmul_precision()}, batch {BATCH}, medians of {args.repeats} interleaved rounds.",
                 "", "| training step | updates/s | ms/update | x SB3 |", "|---|---|---|---|"]
