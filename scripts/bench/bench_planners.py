@@ -20,6 +20,8 @@ Timings on a shared machine vary: the load average is printed with the table.
 """
 from __future__ import annotations
 
+from wcrl.machine import cpu_name  # noqa: E402
+
 import argparse
 import os
 import platform
@@ -37,14 +39,6 @@ def _stats(times: list[float]) -> dict:
     return {"p50_ms": 1e3 * p50, "p99_ms": 1e3 * p99, "rate_hz": 1.0 / p50, "n": len(times)}
 
 
-def cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def drive_dwa(steps: int) -> tuple[list[float], list[dict]]:

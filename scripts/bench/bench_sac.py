@@ -276,15 +276,9 @@ def main(argv=None) -> dict:
 
 def machine(device: torch.device) -> str:
     """The card's name on a GPU, else the CPU's model name."""
-    if device.type == "cuda":
-        return torch.cuda.get_device_name(device)
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
+    from wcrl.machine import device_name
+
+    return device_name(device)
 
 
 if __name__ == "__main__":

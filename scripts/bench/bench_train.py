@@ -29,6 +29,8 @@ docs/performance.md.
 """
 from __future__ import annotations
 
+from wcrl.machine import cpu_name as _cpu_name  # noqa: E402  (light: no torch)
+
 import time
 
 _T_START = time.perf_counter()  # before the heavy imports: a child's wall includes them
@@ -156,14 +158,6 @@ def _device_name(kind: str) -> str:
     return _cpu_name()
 
 
-def _cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def _cores() -> int:
