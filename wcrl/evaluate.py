@@ -160,7 +160,9 @@ def evaluate(cfg: DictConfig, out_dir: Path) -> dict:
         name += "(safe)"
     world = env.base_env.world
     names = list(e.scenarios) if e.scenarios else [s.name for s in world.scenarios if s.train]
-    deterministic = bool(e.deterministic) and not e.safety  # Sec. 3.5.2: the safe variant samples
+    # Sec. 3.5.2: the safe variant samples; eval.safety_sampling=resample (default) keeps the mean action
+    # and samples only while the filter stops it (wcrl/safety.py), =always samples every action
+    deterministic = bool(e.deterministic) and not (e.safety and e.get("safety_sampling", "resample") == "always")
     summary, episodes = [], []
     for sc in names:
         rows = run_episodes(env, policy, sc, int(e.episodes), deterministic)

@@ -19,8 +19,14 @@ along a corridor wall keeps its clearance and passes; one that closes in on an o
 before the crash range (0.05 m).
 
 While stopped, the chair samples again (Fig. 3.10 samples stochastic actions): with ``policy``
-given, :class:`SafetyFilter` draws up to ``resamples`` further actions from it for the rows whose
-action was unsafe and sends the first safe one; only when none is safe does it send zero.
+given, :class:`SafetyFilter` draws up to ``resamples`` further actions from it, always stochastic
+(``ExplorationType.RANDOM``), for the rows whose action was unsafe and sends the first safe one; only
+when none is safe does it send zero. The first action is whatever the caller's exploration type
+gives: ``wcrl.evaluate`` uses the mean action unless ``eval.safety_sampling=always`` (every action
+sampled, the literal reading of Sec. 3.5.2). Sampling every action loses the policy's own skill:
+the last SAC baseline checkpoint completed Sc.1 in 8 of 8 episodes with the mean action and in 0 of
+8 sampled (4 of 6 goals each, then stuck in the bay; the filter never fired in 6 of them), so the
+default keeps the mean action and samples only to get out of a stop (docs/decisions.md).
 """
 from __future__ import annotations
 
@@ -28,6 +34,7 @@ import numpy as np
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
+from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from .sim.robot import RobotParams
 from .sim.sensors import RayLayout
@@ -110,7 +117,8 @@ class SafetyFilter(TensorDictModuleBase):
         for _ in range(self.resamples):
             if not bool(stop.any()):
                 break
-            again = self.policy(td.clone(False)).get("action")
+            with set_exploration_type(ExplorationType.RANDOM):
+                again = self.policy(td.clone(False)).get("action")
             ok = stop & ~self.unsafe(again, ranges)
             action = torch.where(ok, again, action)
             stop = stop & ~ok

@@ -251,6 +251,7 @@ def _evaluate(cfg) -> None:
     number(cfg, "eval.safety_horizon", 0.0, 10.0, lo_open=True)
     number(cfg, "eval.safety_stop_clearance", 0.0, 1.0)
     integer(cfg, "eval.safety_resamples", 0, 1000)
+    choice(cfg, "eval.safety_sampling", ("resample", "always"))
     integer(cfg, "eval.latency_samples", 1, 10 ** 7)
     integer(cfg, "eval.num_envs", 1, 256, optional=True)
 
