@@ -52,6 +52,8 @@ def parser() -> argparse.ArgumentParser:
                    help="RL rows from the evaluations ship_policy.py stored beside the checkpoint, RL(safe) rows from an "
                         "earlier run's folders under --out, DWA rows from docs/results/planners: nothing is run")
     p.add_argument("--dwa-from-shipped", action="store_true", help="only the DWA rows from docs/results/planners (the RL rows are run)")
+    p.add_argument("--rl-from-shipped", action="store_true",
+                   help="the RL rows from the evaluation ship_policy.py stored beside the checkpoint (RL(safe) is run)")
 
     p = sub.add_parser("table3_5", help="Table 3.5: the ablations on the training env")
     _ch3_common(p, 100, RESULTS)

@@ -194,6 +194,12 @@ def run_table3_4(args) -> str:
                 if stored is not None:
                     results[(world, variant)] = stored
                 continue
+            if not safety and getattr(args, "rl_from_shipped", False):  # RL rows: ship_policy.py's evaluation
+                stored = _stored(Path(ckpt).parent / f"eval_{world}")
+                if stored is None:
+                    raise FileNotFoundError(f"--rl-from-shipped: no stored evaluation beside {ckpt} (eval_{world}/)")
+                results[(world, variant)] = stored
+                continue
             results[(world, variant)] = _evaluate(ckpt, world, args, safety, folder)
         results[(world, "DWA")] = dwa_summary(world, args, out)
     text = table_3_4(results, out / "table3_4.md")
