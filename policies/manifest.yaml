@@ -1,4 +1,4 @@
-baseline: policies/sac_wst/policy.pt
+baseline: policies/baseline/policy.pt
 dqn: policies/dqn_wst/policy.pt
 no_imu: policies/sac_no_imu_wst/policy.pt
 history2: policies/sac_history2_wst/policy.pt
@@ -12,6 +12,5 @@ uc_sac_laggy_wst: policies/uc_sac_laggy_wst/policy.pt
 sac_agreeability_laggy_wst: policies/sac_agreeability_laggy_wst/policy.pt
 uc_sac_laggy_norisk_wst: policies/uc_sac_laggy_norisk_wst/policy.pt
 lidar: policies/sac_lidar_wst/policy.pt
-baseline_reward_budget: policies/sac_wst_rbudget/policy.pt
-baseline_handover: policies/sac_wst_handover/policy.pt
-baseline_demos: policies/sac_wst_demos/policy.pt
+generalist: policies/generalist/policy.pt
+sac_wst: policies/sac_wst/policy.pt

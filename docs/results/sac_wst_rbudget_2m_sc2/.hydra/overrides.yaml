@@ -1,7 +1,0 @@
-- checkpoint=policies/sac_wst_rbudget_2m/policy.pt
-- world=wst_train
-- eval.episodes=6
-- eval.scenarios=[sc2]
-- eval.draw_episodes=6
-- eval.latency_samples=100
-- seed=3
