@@ -299,12 +299,21 @@ def run_table3_5_from(args) -> str:
     return text
 
 
-def run_table3_4_from(args) -> str:
-    from .runs import choose, discover, group, recipe_variant
+def recipe_groups(args):
+    """The runs under ``--from`` grouped by recipe (:func:`wcrl.reproduce.runs.recipe_variant`), and the
+    skipped ones; none to evaluate is an error naming the folder."""
+    from .runs import discover, group, recipe_variant
 
     groups, skipped = group(discover(args.from_), recipe_variant)
     if not groups:
         raise ValueError(f"--from {args.from_}: no Chapter 3 run to evaluate" + (f" ({'; '.join(skipped)})" if skipped else ""))
+    return groups, skipped
+
+
+def run_table3_4_from(args) -> str:
+    from .runs import choose
+
+    groups, skipped = recipe_groups(args)
     out = Path(args.out)
     dwa = {w: dwa_summary(w, args, out) for w in WORLDS}
     evals, chosen, sections = {}, {}, []

@@ -79,12 +79,10 @@ def run_hall(args) -> str:
 
 
 def run_hall_from(args) -> str:
-    from .chapter3 import _from_note, evaluate_runs
-    from .runs import choose, discover, group, recipe_variant
+    from .chapter3 import _from_note, evaluate_runs, recipe_groups
+    from .runs import choose
 
-    groups, skipped = group(discover(args.from_), recipe_variant)
-    if not groups:
-        raise ValueError(f"--from {args.from_}: no Chapter 3 run to evaluate" + (f" ({'; '.join(skipped)})" if skipped else ""))
+    groups, skipped = recipe_groups(args)
     out = Path(args.out)
     sections, spread = [], ["| variant | seeds | chosen (by wst_train) | hall success, mean ± std over seeds |", "|---|---|---|---|"]
     for variant, runs in groups.items():
