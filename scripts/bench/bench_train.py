@@ -2,8 +2,8 @@
 
 The same work for every variant: N env steps of SAC on the WST track with ``--num-envs`` chairs,
 ``--init-random`` uniform-random warm-up steps, then ``--utd`` gradient updates per env step, batch
-``--batch``, 2 x 256 ReLU actor and twin critics, Adam 3e-4, a ``--buffer`` replay buffer, one torch
-thread in the learner.
+``--batch``, 2 x 256 ReLU actor and twin critics, Adam 3e-4, a ``--buffer`` replay buffer, ``--threads``
+torch threads in the learner (1; SB3 gets the same).
 
 * wcrl: ``wcrl.train.Trainer`` with ``train.collector=<mode>`` and ``train.device=<device>`` (the
   ``sync`` loop on the CPU is ``python -m wcrl.train``'s default); no checkpoints until the end; the
@@ -25,7 +25,7 @@ Ratios: each mode's learning-phase env steps/s over the ``sync`` loop's on the s
 docs/performance.md.
 
     python scripts/bench/bench_train.py [--steps 20000] [--modes sync,async,multi] [--devices cpu|cuda|auto]
-                                  [--no-sb3] [--workers N] [--eval] [--out docs/results/bench_train.md]
+                                  [--no-sb3] [--workers N] [--threads 1] [--eval] [--out docs/results/bench_train.md]
 """
 from __future__ import annotations
 
@@ -56,7 +56,7 @@ def _wcrl_overrides(a) -> list[str]:
     return [f"train.total_steps={a.steps}", f"train.num_envs={a.num_envs}", f"train.frames_per_batch={a.frames}",
             f"train.init_random_steps={a.init_random}", f"train.utd_ratio={a.utd}", f"train.batch_size={a.batch}",
             f"train.buffer_size={a.buffer}", "algo.model.hidden=[256,256]", f"train.eval_every={big}",
-            f"train.checkpoint_every={big}", "train.progress_bar=false", "train.resume=null", "train.torch_threads=1",
+            f"train.checkpoint_every={big}", "train.progress_bar=false", "train.resume=null", f"train.torch_threads={a.threads}",
             f"train.collector={a.mode}", f"train.device={a.device}", f"seed={a.seed}",
             *([f"train.collector_workers={a.workers}"] if a.workers else []), *a.overrides]
 
@@ -102,7 +102,7 @@ def child_sb3(a) -> dict:
 
     import torch
 
-    torch.set_num_threads(1)
+    torch.set_num_threads(a.threads)
     from stable_baselines3 import SAC
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.logger import configure
@@ -119,7 +119,7 @@ def child_sb3(a) -> dict:
                 batch_size=a.batch, tau=0.005, gamma=0.99, train_freq=1, gradient_steps=grad_steps, ent_coef="auto",
                 target_entropy="auto", policy_kwargs=dict(net_arch=[256, 256]), device=device, seed=a.seed)
     model.set_logger(configure(None, []))
-    torch.set_num_threads(1)
+    torch.set_num_threads(a.threads)
     marks: dict[str, float] = {}
 
     class Mark(BaseCallback):
@@ -172,7 +172,7 @@ def _run_child(kind: str, mode: str, device: str, a) -> dict:
     cmd = [sys.executable, str(Path(__file__).resolve()), "--child", kind, "--mode", mode, "--device", device,
            "--steps", str(a.steps), "--num-envs", str(a.num_envs), "--frames", str(a.frames), "--init-random",
            str(a.init_random), "--utd", str(a.utd), "--batch", str(a.batch), "--buffer", str(a.buffer), "--seed",
-           str(a.seed), *(["--workers", str(a.workers)] if a.workers else []), *(["--eval"] if a.eval else []),
+           str(a.seed), "--threads", str(a.threads), *(["--workers", str(a.workers)] if a.workers else []), *(["--eval"] if a.eval else []),
            *a.overrides]
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
@@ -198,9 +198,11 @@ def table(results: list[dict], a) -> str:
     names = sorted({r["device_name"] for r in results})
     lines = [
         f"`python scripts/bench/bench_train.py --steps {a.steps}{' --eval' if a.eval else ''}"
-        f"{' --workers ' + str(a.workers) if a.workers else ''}`: {a.steps} env steps, {a.num_envs} chairs, "
-        f"{a.init_random} random warm-up steps, UTD {a.utd}, batch {a.batch}, 2 x 256 networks, one torch thread in "
-        f"the learner; machine: {_cpu_name()}, {_cores()} cores{', ' + ', '.join(n for n in names if n != _cpu_name()) if len(names) > 1 else ''}; "
+        f"{' --workers ' + str(a.workers) if a.workers else ''}{' --threads ' + str(a.threads) if a.threads != 1 else ''}`: "
+        f"{a.steps} env steps, {a.num_envs} chairs, "
+        f"{a.init_random} random warm-up steps, UTD {a.utd}, batch {a.batch}, 2 x 256 networks, "
+        f"{'one torch thread' if a.threads == 1 else str(a.threads) + ' torch threads'} in "
+        f"the learner (wcrl and SB3); machine: {_cpu_name()}, {_cores()} cores{', ' + ', '.join(n for n in names if n != _cpu_name()) if len(names) > 1 else ''}; "
         f"torch {torch.__version__}, Python {platform.python_version()}. wall = the whole process (start-up included); "
         "steps/s and updates/s over the learning phase (first update to the end); CPU s of the training "
         "process and of the collector's worker processes (less disturbed by other load than wall-clock).",
@@ -254,6 +256,8 @@ def main(argv=None) -> list[dict]:
     ap.add_argument("--workers", type=int, default=None, help="train.collector_workers for multi (default: the cores less one)")
     ap.add_argument("--eval", action="store_true", help="keep wcrl's final in-training evaluation")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--threads", type=int, default=1,
+                    help="torch threads of the learner: train.torch_threads for wcrl, torch.set_num_threads for SB3")
     ap.add_argument("--out", type=Path, default=None, help="also write the table as Markdown here")
     ap.add_argument("--note", default=None, help="a sentence written under the table (e.g. what else ran on the machine)")
     ap.add_argument("--child", choices=("wcrl", "sb3"), help=argparse.SUPPRESS)

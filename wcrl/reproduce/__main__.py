@@ -5,6 +5,7 @@
     python -m wcrl.reproduce table3_4|table3_5|hall --from multirun/train/sac/<date>   # every seed, one chosen
     python -m wcrl.reproduce hall [--checkpoint P] [--episodes 20]          # empty-hall goal reaching
     python -m wcrl.reproduce table4 [--episodes 100] [--only table4_1,fig4_7]   # Tables 4.1-4.3, Fig. 4.7
+    python -m wcrl.reproduce table4 --only fig4_7 --from multirun/train/uc_sac/<date> [--shipped-fallback]
     python -m wcrl.reproduce fig4_3 [--episodes 20]                          # Fig. 4.3 noise sweep
     python -m wcrl.reproduce table5_5 [--episodes 10]                        # Sec. 5.5 head control, simulated
     python -m wcrl.reproduce all [--episodes N] [--from-shipped]             # every one of them
@@ -15,7 +16,8 @@ Outputs (``--out`` changes the folder): ``docs/results/table3_4.md``, ``table3_5
 (with the evaluation folders ``table3_4/``, ``table3_5/``, ``hall/``), ``docs/results/ch4/``
 (``table4_*.md``, ``fig4_7*.md|png``, ``fig4_3.md|png``, the cached ``cells/`` and ``sweep/``) and
 ``docs/results/ch5/table5_5.md``. Rates carry their 95 % Wilson score interval
-(:mod:`wcrl.reproduce.stats`); ``--from`` is described in :mod:`wcrl.reproduce.runs`.
+(:mod:`wcrl.reproduce.stats`); ``--from`` is described in :mod:`wcrl.reproduce.runs` (Chapter 4:
+:mod:`wcrl.reproduce.chapter4`).
 """
 from __future__ import annotations
 
@@ -73,6 +75,14 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--only", default=None, help="comma-separated: table4_1,table4_2,table4_3,fig4_7,fig4_7_wst (default: all)")
     p.add_argument("--force", action="store_true", help="rerun cached cells")
     p.add_argument("--variants", default=None, help="comma-separated: evaluate only these variants' cells, write no table")
+    p.add_argument("--max-steps", type=int, default=None, help="episode step limit (default: the world's max_steps)")
+    p.add_argument("--from", dest="from_", default=None, metavar="DIR",
+                   help="a folder of assistive training runs (python -m wcrl.train -m +experiment=assist ... writes "
+                        "multirun/train/<algo>/<date>/) or one run dir: every seed of every variant is evaluated, the "
+                        "rates pooled over the seeds with their spread")
+    p.add_argument("--shipped-fallback", action="store_true",
+                   help="with --from: a variant the folder lacks is evaluated from its policies/manifest.yaml checkpoint "
+                        "(default: its rows are marked missing)")
 
     p = sub.add_parser("fig4_3", help="Fig. 4.3: the noise sweep, unassisted")
     p.add_argument("--episodes", type=int, default=20)
@@ -150,6 +160,8 @@ def main(argv: list[str] | None = None):
                                  ("--from-shipped", getattr(args, "from_shipped", False))) if on]
         if clash:
             ap.error(f"--from evaluates the runs it finds: it does not go with {', '.join(clash)}")
+    elif getattr(args, "shipped_fallback", False):
+        ap.error("--shipped-fallback goes with --from")
     if args.table == "table3_4":
         from .chapter3 import run_table3_4
         return run_table3_4(args)

@@ -13,6 +13,9 @@ names the ``sensors`` / ``algo`` choice when given on the command line):
   sensor suite; ``baseline`` = sonars, SAC, history 1. Shared-control runs are not Chapter 3 runs.
 * Table 3.4 and the hall (:func:`recipe_variant`): the recipe, ``train.worlds`` null = ``baseline``,
   set = ``generalist`` (an ablation other than the baseline's is added: ``baseline, lidar``).
+* Chapter 4, Tables 4.1-4.3 and Fig. 4.7 (:func:`shared_control_variant`): the
+  ``policies/manifest.yaml`` name of a shared-control run (``uc_sac_laggy``, ``uc_sac_laggy_norisk``,
+  ...); every seed is evaluated and pooled there, none is chosen (:mod:`wcrl.reproduce.chapter4`).
 
 Every seed of a variant is evaluated; the row the table shows is the seed chosen by a fixed rule
 on the training worlds only (:func:`choose`): highest full success on ``wst_train`` (the mean over
@@ -147,8 +150,63 @@ def recipe_variant(run: Run) -> str | None:
     return recipe(run) if a == "baseline" else f"{recipe(run)}, {a}"
 
 
-def group(runs: list[Run], key: Callable[[Run], str | None]) -> tuple[dict[str, list[Run]], list[str]]:
-    """``({variant: runs}, skipped)``: runs by ``key``; runs with no variant or no checkpoint are skipped (named)."""
+def _off(cfg: dict, dotted: str) -> bool:
+    """The switch ``dotted`` is set and false (absent: on)."""
+    v = _select(cfg, dotted, True)
+    return v is not None and not bool(v)
+
+
+def _positive(v) -> bool:
+    try:
+        return float(v) > 0
+    except (TypeError, ValueError):
+        return False
+
+
+def randomized(cfg: dict) -> bool:
+    """Domain randomisation on (Sec. 4.6.2, ``randomization=sim2real``): a chassis mass range, a
+    control-period jitter or a range sensor's noise."""
+    ranges = _select(cfg, "sensors.range_sensors", {}) or {}
+    return (_select(cfg, "randomization.mass_range") is not None
+            or _positive(_select(cfg, "randomization.period_jitter_mean"))
+            or any(_positive(s.get("noise_std")) for s in ranges.values() if isinstance(s, dict)))
+
+
+def shared_control_variant(run: Run) -> str | None:
+    """The Chapter 4 variant of a run, as ``policies/manifest.yaml`` names it, or None (not a
+    shared-control run): ``<algo>_<user>`` (``algo.name``: uc_sac | sac_agreeability; ``user.name``),
+    then ``_norisk`` (``algo.loss.risk_discount`` false: the Fig. 4.7 ablation) or ``_riskoff``
+    (``task.risk.enabled`` false: risk 0 in the observation as well, a variant of no table), ``_dr``
+    (:func:`randomized`) and ``_wst`` (``world`` wst_train; another world than the arena: ``_<world>``)."""
+    cfg = run.config
+    if _select(cfg, "task.reward.mode") != "shared_control":
+        return None
+    algo = run.choice("algo") or _select(cfg, "algo.name", "uc_sac")
+    name = f"{algo}_{_select(cfg, 'user.name') or run.choice('user') or 'user'}"
+    if _off(cfg, "task.risk.enabled"):
+        name += "_riskoff"
+    elif _off(cfg, "algo.loss.risk_discount"):
+        name += "_norisk"
+    if randomized(cfg):
+        name += "_dr"
+    world = _select(cfg, "world.name") or run.choice("world") or "arena"
+    return name + ("" if world == "arena" else "_wst" if world == "wst_train" else f"_{world}")
+
+
+def cache_key(run: Run) -> Path:
+    """A relative folder that names ``run`` wherever it is: its path below the working directory, else
+    its absolute path below ``_abs/`` (cached evaluations of a run go there, apart from other runs')."""
+    p = run.path.resolve()
+    try:
+        return p.relative_to(Path.cwd().resolve())
+    except ValueError:
+        return Path("_abs", *p.parts[1:])
+
+
+def group(runs: list[Run], key: Callable[[Run], str | None],
+          other: str = "a shared-control run (Chapter 4)") -> tuple[dict[str, list[Run]], list[str]]:
+    """``({variant: runs}, skipped)``: runs by ``key``; runs with no variant (``other``: why) or no
+    checkpoint are skipped (named)."""
     out: dict[str, list[Run]] = {}
     skipped = []
     for r in runs:
@@ -156,7 +214,7 @@ def group(runs: list[Run], key: Callable[[Run], str | None]) -> tuple[dict[str, 
         if r.checkpoint is None:
             skipped.append(f"{r.name}: no checkpoints/best.pt or last.pt")
         elif v is None:
-            skipped.append(f"{r.name}: a shared-control run (Chapter 4)")
+            skipped.append(f"{r.name}: {other}")
         else:
             out.setdefault(v, []).append(r)
     return out, skipped

@@ -8,13 +8,14 @@ with its 95 % Wilson score interval (Wilson 1927): for ``k`` successes in ``n`` 
 Unlike the normal approximation it stays inside [0, 1] and is not empty at 0 % or 100 %
 (8 / 10 -> [0.490, 0.943], 0 / 10 -> [0, 0.278]). The trials are episodes, or for goal success
 (reached subgoals / subgoals) the goals: the episodes' subgoals pooled. The spread over training
-seeds is the mean and the sample standard deviation (``ddof=1``) of the seeds' values.
+seeds is the mean and the sample standard deviation (``ddof=1``) of the seeds' values. A mean that
+is no rate (e.g. the clearance of Fig. 4.7) carries the normal 95 % interval of the mean over its
+trials, ``mean +- z s / sqrt(n)`` (:func:`mean_ci`).
 """
 from __future__ import annotations
 
 import math
 from typing import Iterable
-
 
 
 def wilson(successes: float, n: float, z: float = 1.96) -> tuple[float, float]:
@@ -73,6 +74,16 @@ def mean_std(values: Iterable[float]) -> tuple[float, float, int]:
     m = sum(vals) / n
     s = math.sqrt(sum((v - m) ** 2 for v in vals) / (n - 1)) if n > 1 else float("nan")
     return m, s, n
+
+
+def mean_ci(values: Iterable[float], z: float = 1.96) -> tuple[float, float, float]:
+    """``(mean, lo, hi)``: the mean of ``values`` and its normal interval ``mean +- z s / sqrt(n)``
+    (``z=1.96``: 95 %); all NaN for no value, the whole real line for a single one."""
+    m, s, n = mean_std(values)
+    if n == 0:
+        return m, m, m
+    half = z * s / math.sqrt(n) if n > 1 else math.inf
+    return m, m - half, m + half
 
 
 def pct_spread(values: Iterable[float], digits: int = 1) -> str:

@@ -1,0 +1,200 @@
+"""python -m wcrl.reproduce table4 --from: Chapter 4 from scratch in two commands (Tables 4.1-4.3 Sec. 4.6,
+Fig. 4.7): the runs of a multirun mapped to their variants by their configs, every seed evaluated into a cells
+folder named by its run, the rates pooled over the seeds with their spread, and the thesis's claims judged."""
+from __future__ import annotations
+
+import functools
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from wcrl.reproduce.__main__ import main
+from wcrl.reproduce.runs import cache_key, discover, group, shared_control_variant
+from wcrl.reproduce.stats import rate_ci
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@functools.lru_cache(maxsize=None)
+def _composed(overrides: tuple[str, ...]) -> str:
+    from omegaconf import OmegaConf
+
+    from wcrl.config import compose
+
+    return OmegaConf.to_yaml(compose("train", list(overrides)))
+
+
+def _config(*overrides: str) -> dict:
+    """The plain (unresolved) ``train`` config, as a run's ``.hydra/config.yaml`` holds it."""
+    return yaml.safe_load(_composed(overrides))
+
+
+def _run(root: Path, rel: str, cfg: dict, overrides=(), checkpoint: bool = True) -> Path:
+    """A run dir as ``python -m wcrl.train -m`` writes it (an empty checkpoint: enough where nothing loads it)."""
+    run = root / rel
+    (run / ".hydra").mkdir(parents=True)
+    (run / ".hydra" / "config.yaml").write_text(yaml.safe_dump(cfg))
+    (run / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(list(overrides)))
+    (run / "checkpoints").mkdir()
+    if checkpoint:
+        (run / "checkpoints" / "best.pt").write_bytes(b"")
+    return run
+
+
+ASSIST = ("+experiment=assist", "user=laggy")
+
+
+def test_variant_of_a_run_from_its_config(tmp_path):
+    """Every Chapter 4 variant, read from the config alone (no training): user, algo, risk discount,
+    risk input, randomisation and world."""
+    expected = {
+        "laggy": ((), "uc_sac_laggy"),
+        "shaky": (("user=shaky",), "uc_sac_shaky"),
+        "agree": (("algo=sac_agreeability",), "sac_agreeability_laggy"),
+        "dr": (("randomization=sim2real",), "uc_sac_laggy_dr"),
+        "norisk_wst": (("algo.loss.risk_discount=false", "world=wst_train"), "uc_sac_laggy_norisk_wst"),
+        "riskoff": (("task.risk.enabled=false",), "uc_sac_laggy_riskoff"),
+    }
+    for name, (ov, _) in expected.items():
+        _run(tmp_path, name, _config(*ASSIST, *ov))
+    _run(tmp_path, "autonomous", _config())
+    _run(tmp_path, "nockpt", _config(*ASSIST), checkpoint=False)
+    found = {r.name: r for r in discover(tmp_path)}
+    assert {n: shared_control_variant(r) for n, r in found.items()} == (
+        {n: v for n, (_, v) in expected.items()} | {"autonomous": None, "nockpt": "uc_sac_laggy"})
+    groups, skipped = group(list(found.values()), shared_control_variant, other="not a shared-control run (Chapter 3)")
+    assert sorted(groups) == sorted(v for _, v in expected.values())
+    assert sorted(skipped) == ["autonomous: not a shared-control run (Chapter 3)",
+                               "nockpt: no checkpoints/best.pt or last.pt"]
+    assert cache_key(found["laggy"]) == Path("_abs", *(tmp_path / "laggy").resolve().parts[1:])
+
+
+def _fake_evaluation(monkeypatch, quality: dict[str, float]) -> list:
+    """``evaluate_user`` replaced: 10 episodes whose goals, crashes and clearance follow ``quality[<the run
+    dir name or the assist>]`` (0..1), each episode a little apart; returns the list of (assist, user) calls.
+    The evaluation config is not composed (the slow test below composes it), no picture is drawn."""
+    from omegaconf import OmegaConf
+
+    from wcrl import config, evaluate_shared
+    from wcrl.evaluate_shared import _fresh, _row, summarise
+
+    real = config.compose
+
+    def compose(name, overrides=()):
+        return OmegaConf.create({"assist": overrides[0][7:]}) if overrides and overrides[0].startswith("assist=") \
+            else real(name, overrides)
+
+    calls = []
+
+    def fake(cfg, user, label=None):
+        assist = str(cfg.assist)
+        q = next(v for k, v in quality.items() if k in assist)
+        calls.append((assist, user))
+        rows = []
+        for i in range(10):
+            s = _fresh() | {"steps": 100, "psi": 50.0, "clear": 100 * (0.2 + 0.2 * q + 0.01 * (i % 3)), "reward": 1.0}
+            row = _row(i, s, round(11 * q) - i % 2, 11, i >= round(10 * q), 200, 0.05)
+            rows.append(row | {"user": user, "assist": "fake"})
+        return summarise(rows, "fake", user), rows
+
+    monkeypatch.setattr(evaluate_shared, "evaluate_user", fake)
+    monkeypatch.setattr(config, "compose", compose)
+    monkeypatch.setattr(evaluate_shared, "draw_trajectories", lambda *a, **k: None)
+    monkeypatch.setattr("wcrl.reproduce.chapter4.plot_risk", lambda *a, **k: None)
+    return calls
+
+
+def test_table4_from_pools_seeds_marks_missing_and_judges_the_claims(tmp_path, monkeypatch):
+    """Two seeds of the risk-aware model and one of the no-risk model (evaluations faked): one cell per seed
+    below ``<out>/runs/<run path>/cells``, the rates pooled with their spread over seeds, the Fig. 4.7 claims
+    held; a cached cell is reused, one with other settings rerun; a variant the folder lacks is missing unless
+    --shipped-fallback evaluates its shipped checkpoint."""
+    from wcrl.reproduce import chapter4
+
+    monkeypatch.chdir(tmp_path)
+    sweep = Path("multirun") / "assist"
+    _run(sweep, "0_seed0", _config(*ASSIST) | {"seed": 0}, ["seed=0"])
+    _run(sweep, "1_seed1", _config(*ASSIST) | {"seed": 1}, ["seed=1"])
+    _run(sweep, "2_seed0", _config(*ASSIST, "algo.loss.risk_discount=false") | {"seed": 0}, ["seed=0"])
+    _run(sweep, "3_seed0", _config())  # an autonomous run: skipped
+    calls = _fake_evaluation(monkeypatch, {"0_seed0": 0.9, "1_seed1": 0.8, "2_seed0": 0.3, "none": 0.2, "shipped": 0.5})
+    args = ["table4", "--from", "multirun", "--episodes", "10", "--num-envs", "1", "--out", "out"]
+    texts = main([*args, "--only", "fig4_7"])
+    for run, variant in (("0_seed0", "uc_sac_laggy"), ("1_seed1", "uc_sac_laggy"), ("2_seed0", "uc_sac_laggy_norisk")):
+        for u in chapter4.USERS:
+            c = json.loads((Path("out/runs/multirun/assist") / run / "cells" / f"{variant}__{u}.json").read_text())
+            assert c["settings"]["episodes"] == 10 and c["checkpoint"].endswith(f"{run}/checkpoints/best.pt")
+    assert len(calls) == 12 and not Path("out/cells").exists()
+    md = Path("out/fig4_7.md").read_text()
+    assert md.endswith(texts["fig4_7"])
+    assert "Seeds: uc_sac_laggy: 0_seed0 (seed 0), 1_seed1 (seed 1); uc_sac_laggy_norisk: 2_seed0 (seed 0)" in md
+    assert "3_seed0: not a shared-control run (Chapter 3)" in md
+    laggy = [line for line in md.splitlines() if line.startswith("| laggy |")]
+    # pooled: (10 + 9) x 5 + (9 + 8) x 5 of 220 goals; the seeds' own rates 86.4 and 77.3 %
+    assert laggy[0].startswith(f"| laggy | risk-aware | {rate_ci(180, 220)}, seeds 81.8 ± 6.4 % (n=2) | {rate_ci(3, 20)}, "
+                               "seeds 15.0 ± 7.1 % (n=2) | 0.379, seeds 0.379 ± 0.014 (n=2) |")
+    assert laggy[1].startswith(f"| laggy | no risk | {rate_ci(25, 110)}, seeds 22.7 ± - % (n=1) |")
+    claims = {line.split(": ", 1)[1].split(" (")[0]: line.split("**")[1] for line in md.splitlines()
+              if line.startswith("- **")}
+    assert claims == {"risk awareness: more than 5 points more success": "held",
+                      "risk awareness: a lower crash rate": "held", "risk awareness: more clearance": "held"}
+    main([*args, "--only", "fig4_7"])
+    assert len(calls) == 12  # cached
+    main([*args[:4], "5", *args[5:], "--variants", "uc_sac_laggy_norisk"])
+    assert len(calls) == 16  # other settings: rerun
+
+    texts = main([*args, "--only", "table4_2"])
+    row = next(line for line in texts["table4_2"].splitlines() if line.startswith("| original SAC + agreeability |"))
+    assert "missing (54 % / 12 % / 0.88)" in row
+    none_row = next(line for line in texts["table4_2"].splitlines() if line.startswith("| no assistance |"))
+    assert "seeds" not in none_row and Path("out/cells/none__laggy.json").is_file()  # built in: one cell, no seeds
+    assert ("Missing (not in the folder; --shipped-fallback evaluates the shipped ones): sac_agreeability_laggy, "
+            "sac_agreeability_laggy_wst, uc_sac_laggy_wst.") in Path("out/table4_2.md").read_text()
+
+    pol = tmp_path / "shipped"
+    pol.mkdir()
+    monkeypatch.setattr(chapter4, "load_manifest", lambda path: {"sac_agreeability_laggy": str(pol / "policy.pt")})
+    texts = main([*args, "--only", "table4_2", "--shipped-fallback"])
+    row = next(line for line in texts["table4_2"].splitlines() if line.startswith("| original SAC + agreeability |"))
+    assert row.startswith(f"| original SAC + agreeability | {rate_ci(55, 110)} / ") and "seeds" not in row
+    assert "--shipped-fallback: not in the folder): sac_agreeability_laggy" in Path("out/table4_2.md").read_text()
+    with pytest.raises(SystemExit):
+        main(["table4", "--shipped-fallback", "--only", "fig4_7"])  # goes with --from only
+
+
+@pytest.mark.slow
+def test_two_commands_from_scratch(tmp_path, tiny_overrides, monkeypatch):
+    """The two commands for real on a tiny budget: a multirun of the risk-aware and the no-risk model, then
+    ``table4 --only fig4_7 --from`` it (one episode of 5 steps per cell); a copy of the first run stands in
+    for its second seed."""
+    sweep = tmp_path / "multirun" / "assist"
+    subprocess.run([sys.executable, "-m", "wcrl.train", "-m", *ASSIST, "algo.loss.risk_discount=true,false", "seed=0",
+                    *tiny_overrides, f"hydra.sweep.dir={sweep}"], cwd=tmp_path, check=True, capture_output=True, timeout=600)
+    shutil.copytree(sweep / "0_seed0", sweep / "2_seed1")
+    cfg_path = sweep / "2_seed1" / ".hydra" / "config.yaml"
+    cfg_path.write_text(yaml.safe_dump(yaml.safe_load(cfg_path.read_text()) | {"seed": 1}))
+    groups, _ = group(discover(sweep), shared_control_variant)
+    assert {v: [(r.name, r.seed) for r in rs] for v, rs in groups.items()} == {
+        "uc_sac_laggy": [("0_seed0", 0), ("2_seed1", 1)], "uc_sac_laggy_norisk": [("1_seed0", 0)]}
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr("wcrl.render.save_world_png", lambda *a, **k: None)
+    texts = main(["table4", "--only", "fig4_7", "--from", "multirun", "--episodes", "1", "--max-steps", "5",
+                  "--num-envs", "1", "--out", "out"])
+    cells = tmp_path / "out" / "runs" / "multirun" / "assist"  # <out>/runs/<the run's path>/cells
+    for run, variant in (("0_seed0", "uc_sac_laggy"), ("2_seed1", "uc_sac_laggy"), ("1_seed0", "uc_sac_laggy_norisk")):
+        for u in ("optimal", "shaky", "laggy", "twitchy"):
+            c = json.loads((cells / run / "cells" / f"{variant}__{u}.json").read_text())
+            assert c["summary"]["episodes"] == 1 and c["settings"]["max_steps"] == 5
+    assert not (tmp_path / "out" / "cells").exists()  # nothing shipped, nothing built in
+    text = texts["fig4_7"]
+    assert "| laggy | risk-aware |" in text and ", seeds " in text and "(n=2)" in text and "(n=1)" in text
+    assert "Seeds: uc_sac_laggy: 0_seed0 (seed 0), 2_seed1 (seed 1); uc_sac_laggy_norisk: 1_seed0 (seed 0)" in \
+        (tmp_path / "out" / "fig4_7.md").read_text()
+    verdicts = [line.split("**")[1] for line in text.splitlines() if line.startswith("- **")]
+    assert len(verdicts) == 3 and set(verdicts) <= {"held", "not held", "undecided"}
