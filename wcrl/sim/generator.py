@@ -84,6 +84,7 @@ class GeneratorConfig:
     goal_distance: tuple[float, float] = (2.0, 8.0)
     goal_clearance: float = 0.45  # m: goals at least this far from any obstacle
     goal_radius: float = 0.5
+    max_path_ratio: float = 1.5  # a goal's A*-path length over its straight-line distance from the previous one, at most
     max_steps: int = 1500
     regenerate_every: int = 20  # episodes per chair between new worlds
 
@@ -108,7 +109,7 @@ class GeneratorConfig:
             if not 0.0 <= p <= 1.0:
                 raise ValueError(f"world.generator.{name} must be a probability in [0, 1], got {p!r}")
         for name in ("cell_size", "junction_min", "door_keepout", "resolution", "wall_thickness", "wall_height",
-                     "inflate", "goal_clearance", "goal_radius"):
+                     "inflate", "goal_clearance", "goal_radius", "max_path_ratio"):
             v = float(getattr(out, name))
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"world.generator.{name} must be a finite number > 0, got {v!r}")
@@ -117,6 +118,8 @@ class GeneratorConfig:
                              f"up to {out.corridor_width[1]} m")
         if out.door_width[0] < 0.7:
             raise ValueError(f"world.generator.door_width {out.door_width}: the 0.64 m chair needs doors >= 0.7 m")
+        if out.max_path_ratio < 1.0:
+            raise ValueError(f"world.generator.max_path_ratio must be >= 1 (path over straight line), got {out.max_path_ratio!r}")
         for name in ("n_goals", "max_steps", "regenerate_every"):
             v = getattr(out, name)
             if not (isinstance(v, int) and v >= 1):
@@ -489,6 +492,12 @@ class GeneratedWorld:
         self.component = comps.pop() if self.valid else 0
         clear = self.grid.clearance >= cfg.goal_clearance
         self._goal_cells = np.argwhere((self.labels == self.component) & clear) if self.valid else np.zeros((0, 2), int)
+        self._paths = _CoarsePaths(self.labels == self.component, PATH_BLOCK) if self.valid else None
+
+    def path_lengths(self, xy, cells) -> np.ndarray:
+        """Shortest-path length (m, on the inflated grid, 8-connected at ``PATH_BLOCK`` cells) from ``xy`` to
+        each of ``cells`` (inf where not joined): the length A* on the occupancy grid finds, to a block."""
+        return self._paths.lengths(self._cell(*xy), cells, self.grid.resolution)
 
     def _cell(self, x, y) -> tuple[int, int]:
         (r,), (c,) = self.grid.world_to_cell([x], [y])
@@ -505,7 +514,9 @@ class GeneratedWorld:
         return bool(self.labels[ra, ca] == self.component == self.labels[rb, cb])
 
     def episode(self, rng, pose_is_free) -> tuple[Scenario, Pose2D]:
-        """A start pose (free, any heading) and ``n_goals`` chained goals ``goal_distance`` apart."""
+        """A start pose (free, any heading) and ``n_goals`` chained goals ``goal_distance`` apart, each
+        reachable from the previous one by a path at most ``max_path_ratio`` times the straight line
+        (a wall between them that a path must go round through another door is not a mapless goal)."""
         cells = self._goal_cells
         for _ in range(200):
             start_xy = self._point(cells[int(rng.integers(len(cells)))])
@@ -519,7 +530,12 @@ class GeneratedWorld:
         pts = np.asarray(self.grid.cell_to_world(cells[:, 0], cells[:, 1])).T
         for _ in range(self.cfg.n_goals):
             d = np.hypot(pts[:, 0] - prev[0], pts[:, 1] - prev[1])
-            ok = np.nonzero((d >= lo) & (d <= hi))[0]
+            near = (d >= lo) & (d <= hi)
+            # a goal the mapless agent can head for: its path bends round at most a corner, not back through a
+            # door (path <= max_path_ratio x the straight line; one block of grid slack)
+            path = np.full(len(pts), np.inf)
+            path[near] = self.path_lengths(prev, cells[near])
+            ok = np.nonzero(near & (path <= self.cfg.max_path_ratio * d + PATH_BLOCK * self.grid.resolution))[0]
             if len(ok) == 0:
                 break
             prev = tuple(float(v) for v in pts[ok[int(rng.integers(len(ok)))]])
@@ -527,6 +543,48 @@ class GeneratedWorld:
         if not goals:
             raise RuntimeError("no goal found at the configured distance in the generated world")
         return Scenario("procedural", pose, tuple(goals), (start_xy, *goals), (), True), pose
+
+
+PATH_BLOCK = 4  # grid cells per block of the path-length grid (0.2 m at the default 0.05 m resolution)
+
+
+class _CoarsePaths:
+    """Shortest paths on ``free`` coarsened to ``block`` x ``block`` cells (a block is free when any of its
+    cells is: the 0.68 m of inflation on each wall side spans whole blocks, so no path leaks through a
+    wall, and a 0.9 m door's free lane stays open): 8-connected Dijkstra (scipy.sparse.csgraph)."""
+
+    def __init__(self, free: np.ndarray, block: int):
+        from scipy.sparse import coo_matrix
+
+        self.block = block
+        rows, cols = -(-free.shape[0] // block), -(-free.shape[1] // block)
+        pad = np.zeros((rows * block, cols * block), bool)
+        pad[:free.shape[0], :free.shape[1]] = free
+        self.free = pad.reshape(rows, block, cols, block).any(axis=(1, 3))
+        self.index = -np.ones(self.free.shape, int)
+        self.index[self.free] = np.arange(int(self.free.sum()))
+        src, dst, w = [], [], []
+        for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+            a = self.index[max(0, -dr):rows - max(0, dr), max(0, -dc):cols - max(0, dc)]
+            b = self.index[max(0, dr):rows - max(0, -dr) or None, max(0, dc):cols - max(0, -dc) or None]
+            m = (a >= 0) & (b >= 0)
+            src.append(a[m]), dst.append(b[m]), w.append(np.full(int(m.sum()), math.hypot(dr, dc)))
+        n = int(self.free.sum())
+        src, dst, w = np.concatenate(src), np.concatenate(dst), np.concatenate(w)
+        self.graph = coo_matrix((np.r_[w, w], (np.r_[src, dst], np.r_[dst, src])), shape=(n, n)).tocsr()
+
+    def lengths(self, cell, cells: np.ndarray, res: float) -> np.ndarray:
+        from scipy.sparse.csgraph import dijkstra
+
+        out = np.full(len(cells), np.inf)
+        node = self.index[cell[0] // self.block, cell[1] // self.block]
+        if node < 0 or len(cells) == 0:
+            return out
+        dist = dijkstra(self.graph, indices=int(node))
+        nodes = self.index[cells[:, 0] // self.block, cells[:, 1] // self.block]
+        ok = nodes >= 0
+        out[ok] = dist[nodes[ok]] * self.block * res
+        return out
 
 
 def generate_world(cfg: GeneratorConfig, rng: np.random.Generator, max_tries: int = 20) -> GeneratedWorld:
