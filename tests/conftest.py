@@ -7,8 +7,11 @@
   session and shared (tests copy what they change); ``tiny_checkpoint`` is the SAC run's ``best.pt``.
 
 The ``slow`` marker (``pyproject.toml``) tags tests that train, drive whole scenarios, build a wheel
-or start subprocesses: ``pytest -m "not slow"`` is the quick subset, ``pytest`` the whole suite (what
-the README and CI run).
+or start subprocesses, the further options of a parametrized quick case (other worlds, algos, users,
+bad values: one stays quick) and most tests of more than ~0.5 s of CPU: ``pytest -m "not slow"`` is
+the quick subset (under a minute on two idle cores; it trains ``tiny_run("sac")`` once), ``pytest``
+the whole suite (what the README and CI run). A test file keeps at least one quick test where it
+can; measure a change with ``pytest -m "not slow" --durations=30``.
 """
 from __future__ import annotations
 

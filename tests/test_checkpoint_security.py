@@ -34,8 +34,8 @@ def _copy_with_config(src: Path, dst: Path, change) -> Path:
 # ------------------------------------------------------------------------------ config is data
 @pytest.mark.parametrize("target, kwargs", [
     ("builtins.open", {"file": "{marker}", "mode": "w"}),
-    ("pathlib.Path.touch", {"_args_": ["{marker}"]}),
-    ("os.makedirs", {"name": "{marker}"}),
+    pytest.param("pathlib.Path.touch", {"_args_": ["{marker}"]}, marks=pytest.mark.slow),
+    pytest.param("os.makedirs", {"name": "{marker}"}, marks=pytest.mark.slow),
 ])
 def test_env_transforms_in_a_stored_config_cannot_run_code(target, kwargs, tiny_checkpoint, tmp_path):
     from wcrl.evaluate import load_policy
@@ -144,6 +144,7 @@ def test_a_directory_is_not_reported_as_missing(tmp_path):
         resolve_checkpoint_path(tmp_path)
 
 
+@pytest.mark.slow
 def test_shipped_checkpoints_are_sealed_and_their_configs_allowed():
     shipped = sorted(ROOT.glob("policies/*/*.pt"))
     assert shipped
@@ -152,6 +153,7 @@ def test_shipped_checkpoints_are_sealed_and_their_configs_allowed():
         config_from_text(ckpt["config"], str(p))
 
 
+@pytest.mark.slow
 def test_evaluate_refuses_a_shared_control_model():
     from wcrl.config import compose
     from wcrl.evaluate import evaluate
@@ -182,6 +184,7 @@ def _resume(run: Path, *overrides: str):
     return Trainer(compose_tiny("train.save_buffer=true", *overrides), run)
 
 
+@pytest.mark.slow
 def test_buffer_round_trip_without_pickle(buffered_run, tmp_path, capsys):
     run = tmp_path / "run"
     shutil.copytree(buffered_run, run)
@@ -203,6 +206,7 @@ def test_buffer_round_trip_without_pickle(buffered_run, tmp_path, capsys):
         t.close()
 
 
+@pytest.mark.slow
 def test_legacy_pickle_buffer_is_never_loaded(buffered_run, tmp_path, capsys):
     """A crafted buffer/prefetch.pkl (TorchRL's pickle) next to last.pt: resuming never unpickles it."""
     run = tmp_path / "run"
@@ -228,6 +232,7 @@ def test_legacy_pickle_buffer_is_never_loaded(buffered_run, tmp_path, capsys):
         t.close()
 
 
+@pytest.mark.slow
 def test_buffer_inconsistent_with_last_pt_is_said_and_orphans_are_removed(buffered_run, tmp_path, capsys):
     run = tmp_path / "run"
     shutil.copytree(buffered_run, run)
@@ -260,6 +265,7 @@ def test_buffer_inconsistent_with_last_pt_is_said_and_orphans_are_removed(buffer
     assert clean_temp_files(tmp_path / "nowhere") == []
 
 
+@pytest.mark.slow
 def test_resume_with_other_network_sizes_is_one_checkpoint_error(buffered_run, tmp_path):
     run = tmp_path / "run"
     shutil.copytree(buffered_run, run)

@@ -67,19 +67,28 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize("module, args, pieces", CASES, ids=[f"{c[0].split('.')[-1]}:{' '.join(c[1]) or 'none'}" for c in CASES])
+#: the cases of the quick subset (a training value, a deploy node key); the rest are ``slow`` (each case is
+#: a Hydra app start, ~0.5 s)
+FAST = {("wcrl.train", ("train.batch_size=0",)), ("wcrl.deploy.node", ("deploy.controller.stale_after_s=.nan",))}
+
+
+@pytest.mark.parametrize("module, args, pieces",
+                         [c if (c[0], tuple(c[1])) in FAST else pytest.param(*c, marks=pytest.mark.slow) for c in CASES],
+                         ids=[f"{c[0].split('.')[-1]}:{' '.join(c[1]) or 'none'}" for c in CASES])
 def test_bad_value_or_override_is_one_line_and_exit_2(module, args, pieces, tmp_path, capsys, monkeypatch):
     line = _cli(module, args, tmp_path, capsys, monkeypatch)
     for p in pieces:
         assert p in line, f"{p!r} not in {line!r}"
 
 
+@pytest.mark.slow
 def test_resume_with_other_network_sizes_is_one_line(tiny_checkpoint, tmp_path, capsys, monkeypatch, tiny_overrides):
     line = _cli("wcrl.train", [*tiny_overrides, "algo.model.hidden=[16,16]", f"train.resume={tiny_checkpoint}"],
                 tmp_path, capsys, monkeypatch)
     assert "does not fit this run's networks" in line and "shape" in line and str(tiny_checkpoint) in line
 
 
+@pytest.mark.slow
 def test_hydra_full_error_keeps_the_traceback(tmp_path, monkeypatch):
     from wcrl.validation import ConfigError
     import wcrl.train

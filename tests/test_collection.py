@@ -96,6 +96,7 @@ def test_update_credit_is_exact(utd):
         assert 0 <= credit.credit < 1
 
 
+@pytest.mark.slow
 def test_config_checks(tiny_cfg):
     validate("train", tiny_cfg("train.collector=async", "train.device=cpu"))
     validate("train", tiny_cfg("train.collector=multi", "train.collector_workers=2", "train.device=cuda:1"))

@@ -80,6 +80,7 @@ def test_median_filter_over_the_last_n_readings():
     assert ctl.last_observation[:11] == pytest.approx(np.full(11, 1.0 / 3.0))
 
 
+@pytest.mark.slow
 def test_passthrough_and_policy_commands_scaled_and_clipped_to_the_limits():
     ctl = _ctl(policy=lambda obs: np.array([1.0, -1.0]), max_linear_speed=0.5, max_angular_speed=0.8)
     _feed(ctl, 0.0)
@@ -184,6 +185,7 @@ def test_refuses_an_autonomous_observation():
         DeploymentController(None, ENTRIES + [{"key": "goal", "low": 0, "high": 1}], _layout(), 0.67, 1.3)
 
 
+@pytest.mark.slow
 def test_observation_and_action_equal_training(checkpoint):
     """Same readings -> the observation the shared-control env's ObservationAssembler gives (with
     risk), and the deployed action equals the TorchRL policy's deterministic action."""

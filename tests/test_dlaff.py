@@ -247,6 +247,7 @@ def test_inner_ellipse_must_contain_the_chassis():
     DLAFF.from_sensor("sonar", {"inner_a": 0.80, "inner_b": 0.45})  # (0.55/0.8)^2 + (0.32/0.45)^2 < 1
 
 
+@pytest.mark.slow
 def test_hydra_configs_build_and_match_the_defaults():
     from dataclasses import asdict
 

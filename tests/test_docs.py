@@ -18,6 +18,7 @@ def test_generated_blocks_equal_their_files():
     assert not problems, "stale generated blocks (" + FIX + "):\n" + "\n".join(problems)
 
 
+@pytest.mark.slow
 def test_constants_table_equals_the_configs():
     path = ROOT / docs_sync.CONSTANTS
     assert path.is_file() and path.read_text() == docs_sync.constants_table(), \

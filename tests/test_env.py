@@ -21,7 +21,7 @@ def test_all_thesis_worlds_ship():
     assert set(WORLDS) <= set(available_worlds())
 
 
-@pytest.mark.parametrize("world", WORLDS)
+@pytest.mark.parametrize("world", [w if w == "wst_train" else pytest.param(w, marks=pytest.mark.slow) for w in WORLDS])
 def test_check_env_specs_every_world(world):
     env = make_env(compose("config", [f"world={world}"]))
     check_env_specs(env, seed=0)
@@ -31,6 +31,7 @@ def test_check_env_specs_every_world(world):
     env.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("world", WORLDS)
 def test_check_env_specs_serial_env(world):
     env = make_batched_env(compose("config", [f"world={world}"]), num_envs=2, parallel=False)
@@ -51,6 +52,7 @@ def test_check_env_specs_parallel_env():
     env.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("world", ["wst_train", "arena"])
 def test_native_batched_env(world):
     env = make_env(compose("config", [f"world={world}"]), num_envs=3)
@@ -73,6 +75,7 @@ def test_native_batched_partial_reset_keeps_other_chairs():
     env.close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "sensors, size, key",
     [("sonar", 16, "sonar"), ("no_imu", 15, "sonar"), ("history2", 48, "sonar"), ("lidar", 96, "lidar")],
@@ -102,6 +105,7 @@ def test_observation_is_normalised_raw_keys():
     env.close()
 
 
+@pytest.mark.slow
 def test_shared_control_reward_mode():
     env = make_env(compose("config", ["task=shared_control", "world=arena"]))
     td = env.reset()
@@ -111,6 +115,7 @@ def test_shared_control_reward_mode():
     env.close()
 
 
+@pytest.mark.slow
 def test_gymnasium_checker_passes():
     from gymnasium.utils.env_checker import check_env
 

@@ -41,6 +41,7 @@ def test_shipped_checkpoints_read_in_the_current_layout():
     assert imu["high"] == pytest.approx(math.radians(stored.cfg.task.overturn_deg))
 
 
+@pytest.mark.slow
 def test_make_env_accepts_a_stored_config_of_the_nested_layout():
     from wcrl.envs import make_env
 
@@ -88,6 +89,7 @@ def test_one_loop_for_a_scripted_driver_and_a_policy():
         env.close()
 
 
+@pytest.mark.slow
 def test_batched_episodes_are_the_first_to_finish():
     from wcrl.envs import make_env, user_passthrough_policy
     from wcrl.eval import episode_metrics, run_episodes

@@ -161,6 +161,7 @@ def _nested_layout(cfg):
     return OmegaConf.create(text)
 
 
+@pytest.mark.slow
 def test_old_checkpoint_with_removed_start_settings_evaluates_on_any_world(tiny_checkpoint, tmp_path):
     """A checkpoint written before the start-distribution settings were removed (it stores
     train_scenario_weights / handover_start_p / ...) and before the task options moved from
@@ -265,6 +266,7 @@ def test_turn_window_script():
         mod.main(["--at", "14.8,2.75", "--from", "0", "--to", "90", "--crash-range", "-1"])
 
 
+@pytest.mark.slow
 def test_evaluate_runs_chairs_side_by_side(tiny_checkpoint, tmp_path):
     """eval.num_envs: the episodes of a scenario run on a natively batched env (seeded per chair)."""
     from wcrl.evaluate import evaluate

@@ -34,6 +34,7 @@ def test_unknown_user_is_a_clear_error():
     assert load_user_config("laggy").p == 0.55
 
 
+@pytest.mark.slow
 def test_unassisted_episodes_end_to_end():
     cfg = compose("evaluate_shared", ["assist=none", "eval.episodes=3", "eval.num_envs=2", "eval.max_steps=40",
                                       "eval.draw_episodes=1"])
@@ -49,6 +50,7 @@ def test_unassisted_episodes_end_to_end():
     assert np.isfinite(summary["reward"])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("assist", ["dlaff_sonar", "dlaff_lidar"])
 def test_dlaff_assistance_damps_the_users_command(assist):
     cfg = compose("evaluate_shared", [f"assist={assist}", "eval.episodes=2", "eval.num_envs=2", "eval.max_steps=40"])

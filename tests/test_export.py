@@ -1,6 +1,7 @@
 """Policy export for the onboard computer (Sec. 4.6): TorchScript and ONNX reproduce the TorchRL policy."""
 from __future__ import annotations
 
+import importlib.util
 import json
 
 import numpy as np
@@ -10,8 +11,10 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from wcrl.checkpoint import CheckpointError
 
-pytest.importorskip("onnxruntime")
-pytest.importorskip("onnx")
+# onnx and onnxruntime (the ``test`` extra) are found, not imported, at collection: importing them costs the
+# quick subset (pytest -m "not slow") more than its one test here
+_MISSING = [m for m in ("onnxruntime", "onnx") if importlib.util.find_spec(m) is None]
+pytestmark = pytest.mark.skipif(bool(_MISSING), reason=f"could not import {', '.join(_MISSING)} (the test extra)")
 
 STEPS = 50
 

@@ -45,6 +45,7 @@ def test_a_registered_user_is_listed_and_configured(clumsy):
         register_user("nope", dict)
 
 
+@pytest.mark.slow
 def test_the_user_drives_in_the_shared_control_env(clumsy):
     from omegaconf import OmegaConf
 
@@ -78,6 +79,7 @@ def test_the_user_drives_in_the_shared_control_env(clumsy):
         env.close()
 
 
+@pytest.mark.slow
 def test_the_user_runs_through_the_shared_control_evaluation(clumsy):
     from wcrl.config import compose
     from wcrl.evaluate_shared import evaluate_user

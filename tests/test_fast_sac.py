@@ -214,6 +214,7 @@ def test_fused_soft_update_is_bitwise_soft_update_across_state_loads():
         assert lag > 0  # the targets lag the critics (not a copy)
 
 
+@pytest.mark.slow
 def test_learns_a_tiny_regression():
     """Terminal transitions only (y = r): a few hundred updates of the wcrl training step fit the critics."""
     torch.manual_seed(0)
@@ -275,6 +276,7 @@ def test_fallback_to_sacloss():
     assert any("falling back to SACLoss.forward" in str(x.message) for x in w)
 
 
+@pytest.mark.slow
 def test_config_builds_fast_loss():
     """algo=sac (the default) uses FastSACLoss; algo=sac_torchrl keeps TorchRL's SACLoss."""
     ref = compose("train", ["algo=sac_torchrl"])

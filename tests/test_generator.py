@@ -67,6 +67,7 @@ def test_episode_goals_are_reachable_by_astar_and_at_the_configured_distance(wor
         sim.close()
 
 
+@pytest.mark.slow
 def test_world_mix_gives_each_chair_its_own_world():
     from wcrl.config import compose
     from wcrl.envs import make_env
@@ -85,6 +86,7 @@ def test_world_mix_gives_each_chair_its_own_world():
         env.close()
 
 
+@pytest.mark.slow
 def test_stuck_ends_the_episode_with_its_penalty():
     from wcrl.config import compose
     from wcrl.envs import make_env
@@ -135,6 +137,7 @@ def test_the_tight_lift_does_not_fit_the_turn_on_its_axis():
         sim.close()
 
 
+@pytest.mark.slow
 def test_default_layouts_are_valid_and_every_doorway_passes_the_inflated_chair():
     """150 default layouts: every room and junction connected on the 0.34 m-inflated grid (0.9 m
     doors stay open; with 0.4 m they closed and 130 of 150 layouts were refused)."""
@@ -148,6 +151,7 @@ def test_default_layouts_are_valid_and_every_doorway_passes_the_inflated_chair()
     assert valid >= 147
 
 
+@pytest.mark.slow
 def test_a_generator_without_valid_layouts_keeps_the_chair_in_its_world():
     from wcrl.sim.world import load_world
     from wcrl.tasks.navigation import NavigationTask, TaskConfig, WorldMix

@@ -136,6 +136,7 @@ def test_video_commands_turn_expected_way(tmp_path, detector, astronaut_bgr, bas
     assert all(s.command.w < 0 for s in steps_m[2:])
 
 
+@pytest.mark.slow
 def test_continuous_mode_larger_turn_larger_rate(detector, astronaut_bgr, base_shift):
     cal = HeadCalibration(pitch_centre=50, pitch_half_width=8, yaw_centre=50, yaw_half_width=5,
                           yaw_low=20, yaw_high=80)
@@ -146,6 +147,7 @@ def test_continuous_mode_larger_turn_larger_rate(detector, astronaut_bgr, base_s
     assert 0.3 * 0.8 <= w[30] < w[60] < 0.8 and w[130] == pytest.approx(0.8)  # Eq. 5.1, saturates at w_max
 
 
+@pytest.mark.slow
 def test_overlay_and_cli(tmp_path, capsys, detector, astronaut_bgr, base_shift):
     frame = _frame(astronaut_bgr, base_shift)
     cal = default_calibration("continuous")
@@ -190,6 +192,7 @@ def test_detection_dataclass():
         MTCNNDetector(min_face_size=5)
 
 
+@pytest.mark.slow
 def test_continuous_calibration_without_extremes_gets_a_yaw_range(detector, astronaut_bgr, base_shift):
     pipe = HeadCameraPipeline(HeadControlConfig(mode="continuous", window=1), detector=detector)
     cal = pipe.calibrate_from([_frame(astronaut_bgr, base_shift)] * 10)

@@ -83,6 +83,7 @@ def test_lag_step_response():
     assert out2[8, 0] == u.forward_speed and out2[8 + k - 1, 0] == 0 and out2[8 + k - 1, 1] == 0
 
 
+@pytest.mark.slow
 def test_excursions_at_configured_rate():
     p, d, T, N = 0.05, 3, 2000, 8
     u = HeadControlUser(p_excursion=p, excursion_steps=d, excursion_size=1.5, pose_noise=0.0, window=1, seed=7)
@@ -146,6 +147,7 @@ def test_bad_parameters():
             HeadControlUser(**kw)
 
 
+@pytest.mark.slow
 def test_shared_control_env_with_head_control_user():
     from wcrl.config import compose
     from wcrl.envs import make_env

@@ -24,6 +24,7 @@ def _compose_hydra(overrides):
         return compose("train", overrides=overrides, return_hydra_config=True)
 
 
+@pytest.mark.slow
 def test_slurm_launcher_composes():
     cfg = _compose_hydra(["hydra/launcher=slurm", "hydra.launcher.partition=gpu"])
     assert "submitit" in cfg.hydra.launcher._target_.lower()

@@ -330,6 +330,7 @@ def _drive_env(env, action, max_steps):
     return torch.stack(nexts)
 
 
+@pytest.mark.slow
 def test_door_centred_pass_without_contact():
     env = _door_env(0.0)
     try:
@@ -389,6 +390,7 @@ def wst_cfg():
     return compose("config")
 
 
+@pytest.mark.slow
 def test_same_seed_bit_identical_rollouts(wst_cfg):
     actions = _fixed_actions()
     env_a, env_b = make_env(wst_cfg, seed=3), make_env(wst_cfg, seed=3)

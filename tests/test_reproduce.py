@@ -151,6 +151,7 @@ def _fake_run(root: Path, rel: str, cfg: dict, checkpoint: Path | None, name="be
     return run
 
 
+@pytest.mark.slow
 def test_variants_from_run_configs(tmp_path):
     from omegaconf import OmegaConf
 
@@ -341,6 +342,7 @@ def test_old_module_names_still_import():
     assert not (ROOT / "scripts" / "table3_4.py").exists() and not (ROOT / "scripts" / "table4.py").exists()
 
 
+@pytest.mark.slow
 def test_select_chooses_a_checkpoint_on_the_training_world(tiny_checkpoint, tmp_path):
     """python -m wcrl.reproduce select: every candidate of a run is scored on wst_train only."""
     import shutil

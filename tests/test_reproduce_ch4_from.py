@@ -49,6 +49,7 @@ def _run(root: Path, rel: str, cfg: dict, overrides=(), checkpoint: bool = True)
 ASSIST = ("+experiment=assist", "user=laggy")
 
 
+@pytest.mark.slow
 def test_variant_of_a_run_from_its_config(tmp_path):
     """Every Chapter 4 variant, read from the config alone (no training): user, algo, risk discount,
     risk input, randomisation and world."""
@@ -109,6 +110,7 @@ def _fake_evaluation(monkeypatch, quality: dict[str, float]) -> list:
     return calls
 
 
+@pytest.mark.slow
 def test_table4_from_pools_seeds_marks_missing_and_judges_the_claims(tmp_path, monkeypatch):
     """Two seeds of the risk-aware model and one of the no-risk model (evaluations faked): one cell per seed
     below ``<out>/runs/<run path>/cells``, the rates pooled with their spread over seeds, the Fig. 4.7 claims

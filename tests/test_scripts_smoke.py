@@ -19,6 +19,7 @@ def _script(rel: str):
     return mod
 
 
+@pytest.mark.slow
 def test_render_worlds_draws_a_world_and_a_generated_building(tmp_path):
     mod = _script("render_worlds.py")
     assert mod.main(["--worlds", "empty_hall", "--procedural", "1", "--out", str(tmp_path), "--dpi", "30"]) == 0

@@ -38,7 +38,9 @@ def _close(env):
         pass
 
 
-@pytest.mark.parametrize("world,num_envs", [("arena", None), ("arena", 2), ("wst_train", None), ("wst_train", 2)])
+@pytest.mark.parametrize("world,num_envs", [pytest.param("arena", None, marks=pytest.mark.slow), ("arena", 2),
+                                            pytest.param("wst_train", None, marks=pytest.mark.slow),
+                                            pytest.param("wst_train", 2, marks=pytest.mark.slow)])
 def test_check_env_specs(world, num_envs):
     env = make_env(_cfg(world, max_steps=10), seed=0, num_envs=num_envs)
     try:
@@ -79,6 +81,7 @@ def test_observation_is_17_values_without_goal(cfg):
         _close(env)
 
 
+@pytest.mark.slow
 def test_deterministic_user_matches_shipped_policy():
     from wcrl.evaluate import load_policy
 
@@ -103,6 +106,7 @@ def test_deterministic_user_matches_shipped_policy():
         _close(pol_env)
 
 
+@pytest.mark.slow
 def test_autonomous_user_is_frozen_and_stochastic(cfg):
     env = make_env(cfg, seed=0)
     try:
@@ -129,6 +133,7 @@ def _user_actions(env, steps=25):
     return torch.cat([td["user_action"], td["next", "user_action"]]), torch.cat([td["user_action_clean"], td["next", "user_action_clean"]])
 
 
+@pytest.mark.slow
 def test_seeding_reproduces(cfg):
     e1, e2, e3 = make_env(cfg, seed=5), make_env(cfg, seed=5), make_env(cfg, seed=6)
     try:
@@ -167,6 +172,7 @@ def test_batched_partial_reset(cfg):
         _close(env)
 
 
+@pytest.mark.slow
 def test_make_batched_env(cfg):
     env = make_batched_env(cfg, 2, parallel=False, seed=3)
     try:
@@ -177,6 +183,7 @@ def test_make_batched_env(cfg):
         _close(env)
 
 
+@pytest.mark.slow
 def test_user_null_and_bad_checkpoint():
     with pytest.raises(ValueError, match=re.escape("shared control needs a simulated user: user=optimal|shaky|laggy|twitchy")):
         make_env(_cfg(user="none"))
@@ -196,6 +203,7 @@ def test_checkpoint_path_from_any_cwd(tmp_path, monkeypatch):
     assert os.path.isabs(user.checkpoint) and user.checkpoint.endswith(CKPT)
 
 
+@pytest.mark.slow
 def test_user_metadata_and_compose():
     cfg = compose("train", ["task=shared_control", "world=arena", "user=laggy"])
     assert cfg.user.name == "laggy" and cfg.user.target_divergence == 0.5
@@ -228,6 +236,7 @@ def test_agreeability_reward_hand_built():
     torch.testing.assert_close(out["agreeability"], torch.ones(1, 1))
 
 
+@pytest.mark.slow
 def test_agreeability_in_train_env():
     from wcrl.train import make_train_env
 

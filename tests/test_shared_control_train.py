@@ -67,6 +67,7 @@ def test_evaluate_assistive_model_on_the_combined_scenario(trained):
     assert rows[0]["n_goals"] == 11
 
 
+@pytest.mark.slow
 def test_evaluate_refuses_an_autonomous_checkpoint():
     cfg = compose("evaluate_shared", ["assist=policies/sac_wst/policy.pt", "eval.episodes=1"])
     with pytest.raises(ValueError, match="not a shared-control model"):
@@ -115,7 +116,9 @@ def test_export_of_an_assistive_model_matches_the_policy(trained, tmp_path):
         env.close()
 
 
-@pytest.mark.parametrize("user,delta", [("shaky", 0.3), ("laggy", 0.5), ("twitchy", 1.2), ("optimal", 0.5)])
+@pytest.mark.parametrize("user,delta", [pytest.param("shaky", 0.3, marks=pytest.mark.slow), ("laggy", 0.5),
+                                        pytest.param("twitchy", 1.2, marks=pytest.mark.slow),
+                                        pytest.param("optimal", 0.5, marks=pytest.mark.slow)])
 def test_assist_experiment_composes_per_user_target_divergence(user, delta):
     """`-m +experiment=assist user=shaky,laggy,twitchy` (Table 4.1): each job is UC-SAC in the arena
     on the shared-control task with the user's delta of Table 4.1 as the loss's target divergence."""

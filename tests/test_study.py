@@ -2,19 +2,25 @@
 simulated cohort of 13 participants through the whole pipeline (trial order, recorded runs, report)."""
 from __future__ import annotations
 
+import importlib.util
 import json
 import math
 
 import numpy as np
 import pytest
 
-scipy_stats = pytest.importorskip("scipy.stats")
+# scipy is found, not imported, at collection (wcrl.study imports scipy.stats where it tests): the quick subset
+# (pytest -m "not slow") runs none of its statistics
+pytestmark = pytest.mark.skipif(importlib.util.find_spec("scipy") is None, reason="could not import 'scipy.stats'")
 
 from wcrl.deploy.trial import RunRecorder, assistance_order  # noqa: E402
 from wcrl.study import cohens_dz, load_study, main, paired_stats, rank_biserial, study_report  # noqa: E402
 
 
+@pytest.mark.slow
 def test_effect_sizes_and_wilcoxon_match_their_definitions():
+    from scipy import stats as scipy_stats
+
     d = np.array([1.0, 2.0, 3.0, -4.0, 0.0])
     # ranks of |d| over the non-zero differences: 1, 2, 3, 4 -> R+ = 6, R- = 4
     assert rank_biserial(d) == pytest.approx((6 - 4) / 10)
@@ -46,6 +52,7 @@ def _real_run(out, p, k, assist, collisions, dur, rng_range, user=(0.5, 0.0), cm
     rec.finish(out)
 
 
+@pytest.mark.slow
 def test_report_from_recorded_real_chair_runs(tmp_path):
     """Runs as the ROS node records them (RunRecorder): the joystick table, pairs, thesis columns."""
     for p in (1, 2, 3, 4):

@@ -98,6 +98,7 @@ def env():
     e.close()
 
 
+@pytest.mark.slow
 def test_recorded_episode_from_scripted_input(env, tmp_path):
     """A scripted teleoperation episode, recorded in the evaluation's format."""
     # forward 3 s along the 1.5 m corridor of Sc.1, a short left turn, then stop and quit

@@ -37,6 +37,7 @@ def test_stick_schedule_and_load_script(tmp_path):
     assert load_script(tmp_path / "s.json").kind == "joystick" and load_script(tmp_path / "k.json").kind == "keyboard"
 
 
+@pytest.mark.slow
 def test_person_env_gives_the_model_its_training_observation():
     """The shared-control env with a simulated user vs the person env fed the same commands: the
     same observation (sonars, v, w, user_action, risk) and prior, step by step."""
@@ -81,6 +82,7 @@ def test_person_env_gives_the_model_its_training_observation():
     assert len({tuple(u.tolist()) for u in users}) > 1  # the commands did change
 
 
+@pytest.mark.slow
 def test_teleop_with_a_shipped_model_scripted_keys_and_replay(tmp_path, monkeypatch, capsys):
     """Headless (SDL dummy) teleop assisted by the shipped UC-SAC model, a scripted key schedule;
     the run's own inputs.json replays it exactly."""
@@ -109,6 +111,7 @@ def test_teleop_with_a_shipped_model_scripted_keys_and_replay(tmp_path, monkeypa
     assert "manifest" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_trial_mode_blind_counterbalanced_and_study_report(tmp_path, monkeypatch, capsys):
     """Participant 2 (even): run 0 unassisted, run 1 assisted; nothing on the console says which;
     both recorded as trial runs on the real circuit; the study report pairs them."""
@@ -155,6 +158,7 @@ def _camera_ready():
         pytest.skip("needs the MTCNN weights of facenet-pytorch (pip install --no-deps facenet-pytorch)")
 
 
+@pytest.mark.slow
 def test_head_video_drives_the_assisted_chair(tmp_path, monkeypatch):
     """A recorded head-movement video as the head camera (MTCNN -> Sec. 5.3.2 controller), with the
     shipped model assisting; the Fig. 5.3 overlay panel beside the map."""

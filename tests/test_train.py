@@ -174,6 +174,7 @@ def test_min_buffer_size_holds_updates_back_after_a_resume_without_buffer(tmp_pa
             b.close()
 
 
+@pytest.mark.slow
 def test_matmul_precision_is_set_and_checked(tmp_path, tiny_cfg):
     """train.matmul_precision sets torch's float32 matmul precision for the run; unknown values are named."""
     try:
@@ -233,6 +234,7 @@ def tr_default_is_training_resets(tiny_cfg, tmp_path) -> bool:
         tr.close()
 
 
+@pytest.mark.slow
 def test_checkpoint_of_other_algo_is_refused(tmp_path, tiny_cfg):
     cfg = tiny_cfg("algo=sac", "train.resume=null")
     a = Trainer(cfg, tmp_path / "a")
@@ -295,6 +297,7 @@ def test_kill_9_then_resume(tmp_path, tiny_cfg, tiny_overrides):
 # ---------------------------------------------------------------------------------------------
 # DQN: discrete actions, epsilon schedule, the env-transforms hook
 # ---------------------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_discrete_actions_specs_and_grid():
     cfg = compose("config", ["world.max_steps=60"])
     env = TransformedEnv(make_env(cfg), DiscreteActions())
@@ -323,6 +326,7 @@ def test_discrete_actions_specs_and_grid():
     envb.close()
 
 
+@pytest.mark.slow
 def test_make_train_env_applies_algo_env_transforms():
     sac = compose("train", ["algo=sac"])
     assert OmegaConf.select(sac, "algo.env_transforms") is None  # missing means none
@@ -337,6 +341,7 @@ def test_make_train_env_applies_algo_env_transforms():
         env.close()
 
 
+@pytest.mark.slow
 def test_dqn_parts_and_epsilon_schedule():
     cfg = compose("train", ["algo=dqn", "algo.exploration.annealing_steps=1000", "algo.exploration.eps_end=0.1"])
     env = make_train_env(cfg, 2, 0)
@@ -384,7 +389,13 @@ def test_every_expected_option_exists():
         assert want <= set(options(group)), group
 
 
-@pytest.mark.parametrize("group,option", [c for c in CASES if c[0] != "logger"], ids=[f"{g}={o}" for g, o in CASES if g != "logger"])
+#: the option of the quick subset (it builds the algo's parts too); the others are ``slow``
+FAST_OPTION = ("algo", "sac")
+
+
+@pytest.mark.parametrize("group,option", [c if c == FAST_OPTION else pytest.param(*c, marks=pytest.mark.slow)
+                                          for c in CASES if c[0] != "logger"],
+                         ids=[f"{g}={o}" for g, o in CASES if g != "logger"])
 def test_compose_group_option(group, option, tmp_path):
     cfg = compose("train", [f"{group}={option}", "train.num_envs=2"])
     OmegaConf.to_container(cfg, resolve=True)  # every interpolation resolves
@@ -405,7 +416,7 @@ def test_compose_group_option(group, option, tmp_path):
         env.close()
 
 
-@pytest.mark.parametrize("option", options("logger"))
+@pytest.mark.parametrize("option", [o if o == "csv" else pytest.param(o, marks=pytest.mark.slow) for o in options("logger")])
 def test_make_logger(option, tmp_path, monkeypatch):
     monkeypatch.setenv("WANDB_MODE", "offline")
     monkeypatch.setenv("WANDB_DIR", str(tmp_path / "wandb"))

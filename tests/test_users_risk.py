@@ -37,6 +37,7 @@ def _fresh_cleans(T: int, N: int, seed: int = 123) -> torch.Tensor:
     return torch.rand(T, N, 2, generator=g) * 2 - 1  # distinct every step: repeats are detectable
 
 
+@pytest.mark.slow
 def test_laggy_repeat_rate():
     p = 0.55
     cleans = _fresh_cleans(N_DRAWS + 1, 1)

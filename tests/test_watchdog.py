@@ -195,6 +195,7 @@ def _corridor_a(reverse_guard: bool, steps: int = 100):
 
 
 @pytest.mark.skipif(not (ROOT / "policies" / "uc_sac_laggy_dr" / "policy.pt").exists(), reason="no shipped uc_sac_laggy_dr")
+@pytest.mark.slow
 def test_hil_corridor_a_forward_with_assistance_no_contact():
     """Without the guard the model reverses at every step (v in [-0.3, -0.2]) into the wall behind the start;
     with it (the default) the chair drives forward through corridor A without contact."""

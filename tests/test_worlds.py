@@ -28,6 +28,7 @@ def test_the_shipped_worlds():
     assert EXPECTED <= set(WORLDS)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", WORLDS)
 def test_world_loads_and_renders(name, worlds, tmp_path):
     world = worlds[name]
@@ -39,6 +40,7 @@ def test_world_loads_and_renders(name, worlds, tmp_path):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.slow
 def test_render_with_trajectories_and_arena(worlds, tmp_path):
     world = worlds["arena"]
     layout = sample_arena(world.procedural, world, RobotParams(), np.random.default_rng(0))
