@@ -204,21 +204,24 @@ def table(results: list[dict], a) -> str:
         f"{'one torch thread' if a.threads == 1 else str(a.threads) + ' torch threads'} in "
         f"the learner (wcrl and SB3); machine: {_cpu_name()}, {_cores()} cores{', ' + ', '.join(n for n in names if n != _cpu_name()) if len(names) > 1 else ''}; "
         f"torch {torch.__version__}, Python {platform.python_version()}. wall = the whole process (start-up included); "
-        "steps/s and updates/s over the learning phase (first update to the end); CPU s of the training "
+        "start-up + warm-up = wall less the learning phase; "
+        "steps/s and updates/s over the learning phase (first update to the end), x SB3 steps/s their ratio to SB3's; CPU s of the training "
         "process and of the collector's worker processes (less disturbed by other load than wall-clock).",
         "",
         *([f"**{a.note}**", ""] if a.note else []),
-        "| variant | device | wall s | env steps/s | updates/s | x sync steps/s | SB3 wall / wall | CPU s: learner + workers |",
-        "|---|---|---|---|---|---|---|---|",
+        "| variant | device | wall s | start-up + warm-up s | env steps/s | updates/s | x sync steps/s | SB3 wall / wall "
+        "| x SB3 steps/s | CPU s: learner + workers |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in results:
         base, ref = sync.get(r["device"]), sb3.get(r["device"])
         x_sync = f"{r['learn_steps_per_s'] / base['learn_steps_per_s']:.2f}" if base and r["kind"] == "wcrl" else "-"
         x_sb3 = f"{ref['wall_s'] / r['wall_s']:.2f}" if ref else "-"
+        x_sb3_rate = f"{r['learn_steps_per_s'] / ref['learn_steps_per_s']:.2f}" if ref and r["kind"] == "wcrl" else "-"
         dev = r["device"] if r["device"] == "cpu" else f"{r['device']} ({r['device_name']})"
         cpu = f"{r['cpu_s']:.0f}" + (f" + {r['cpu_s_workers']:.0f}" if r.get("cpu_s_workers", 0) >= 0.5 else "")
-        lines.append(f"| {_label(r)} | {dev} | {r['wall_s']:.1f} | {r['learn_steps_per_s']:.0f} | {r['updates_per_s']:.1f} "
-                     f"| {x_sync} | {x_sb3} | {cpu} |")
+        lines.append(f"| {_label(r)} | {dev} | {r['wall_s']:.1f} | {r['wall_s'] - r['learn_s']:.1f} | {r['learn_steps_per_s']:.0f} "
+                     f"| {r['updates_per_s']:.1f} | {x_sync} | {x_sb3} | {x_sb3_rate} | {cpu} |")
     return "\n".join(lines) + "\n"
 
 
@@ -237,7 +240,9 @@ def verdicts(results: list[dict]) -> list[str]:
             x = ref["wall_s"] / r["wall_s"]
             target = f" (target >= {SB3_TARGET} x)" if device == "cpu" else ""
             ok = ("PASS: " if x >= SB3_TARGET else "FAIL: ") if device == "cpu" else ""
-            out.append(f"{ok}{mode} on {device}: SB3 takes {x:.2f} x the wall-clock{target}")
+            out.append(f"{ok}{mode} on {device}: SB3 takes {x:.2f} x the wall-clock{target}; over the learning phase "
+                       f"{r['learn_steps_per_s'] / ref['learn_steps_per_s']:.2f} x SB3's env steps/s (start-up and warm-up "
+                       f"{r['wall_s'] - r['learn_s']:.0f} s against SB3's {ref['wall_s'] - ref['learn_s']:.0f} s)")
     return out
 
 
