@@ -63,3 +63,15 @@ def test_without_the_path_rule_some_goals_lie_behind_walls(world):
 def test_max_path_ratio_below_one_is_refused():
     with pytest.raises(ValueError, match="max_path_ratio"):
         GeneratorConfig.from_mapping({"max_path_ratio": 0.9})
+
+
+def test_episodes_start_where_the_turn_in_place_fits(world):
+    """Any heading, but only where the 0.86 m sweep of a turn in place is clear (a start across a 1.2 m
+    corridor can neither turn nor drive on)."""
+    rng = np.random.default_rng(4)
+    need = GeneratorConfig().start_clearance
+    assert need > math.hypot(1.10 - 0.30, 0.64 / 2)  # front corners about the axle (conf/robot)
+    for _ in range(10):
+        _, pose = world.episode(rng, lambda p: True)
+        r, c = world._cell(pose.x, pose.y)
+        assert world.grid.clearance[r, c] >= need

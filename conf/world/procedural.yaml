@@ -32,6 +32,7 @@ generator:
   goal_distance: [2.0, 8.0]
   goal_clearance: 0.45
   goal_radius: 0.5
+  start_clearance: 0.95       # m: starts where the turn in place fits (0.86 m sweep radius about the axle), any heading
   max_path_ratio: 1.5        # a goal is at most this path length (A* on the inflated grid) over its straight-line
                              #   distance from the previous one: round a corner, not back through another door
   max_steps: 1500

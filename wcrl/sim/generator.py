@@ -84,6 +84,7 @@ class GeneratorConfig:
     goal_distance: tuple[float, float] = (2.0, 8.0)
     goal_clearance: float = 0.45  # m: goals at least this far from any obstacle
     goal_radius: float = 0.5
+    start_clearance: float = 0.95  # m: the start's axle this far from obstacles, so its turn in place (0.86 m sweep) fits
     max_path_ratio: float = 1.5  # a goal's A*-path length over its straight-line distance from the previous one, at most
     max_steps: int = 1500
     regenerate_every: int = 20  # episodes per chair between new worlds
@@ -109,7 +110,7 @@ class GeneratorConfig:
             if not 0.0 <= p <= 1.0:
                 raise ValueError(f"world.generator.{name} must be a probability in [0, 1], got {p!r}")
         for name in ("cell_size", "junction_min", "door_keepout", "resolution", "wall_thickness", "wall_height",
-                     "inflate", "goal_clearance", "goal_radius", "max_path_ratio"):
+                     "inflate", "goal_clearance", "goal_radius", "max_path_ratio", "start_clearance"):
             v = float(getattr(out, name))
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"world.generator.{name} must be a finite number > 0, got {v!r}")
@@ -492,6 +493,8 @@ class GeneratedWorld:
         self.component = comps.pop() if self.valid else 0
         clear = self.grid.clearance >= cfg.goal_clearance
         self._goal_cells = np.argwhere((self.labels == self.component) & clear) if self.valid else np.zeros((0, 2), int)
+        roomy = self._goal_cells[self.grid.clearance[self._goal_cells[:, 0], self._goal_cells[:, 1]] >= cfg.start_clearance]
+        self._start_cells = roomy if len(roomy) else self._goal_cells  # a building of narrow corridors only: anywhere
         self._paths = _CoarsePaths(self.labels == self.component, PATH_BLOCK) if self.valid else None
 
     def path_lengths(self, xy, cells) -> np.ndarray:
@@ -514,12 +517,13 @@ class GeneratedWorld:
         return bool(self.labels[ra, ca] == self.component == self.labels[rb, cb])
 
     def episode(self, rng, pose_is_free) -> tuple[Scenario, Pose2D]:
-        """A start pose (free, any heading) and ``n_goals`` chained goals ``goal_distance`` apart, each
+        """A start pose (free, any heading, where the chair can turn in place: ``start_clearance``) and
+        ``n_goals`` chained goals ``goal_distance`` apart, each
         reachable from the previous one by a path at most ``max_path_ratio`` times the straight line
         (a wall between them that a path must go round through another door is not a mapless goal)."""
-        cells = self._goal_cells
+        cells, starts = self._goal_cells, self._start_cells
         for _ in range(200):
-            start_xy = self._point(cells[int(rng.integers(len(cells)))])
+            start_xy = self._point(starts[int(rng.integers(len(starts)))])
             pose = Pose2D(*start_xy, float(rng.uniform(-math.pi, math.pi)))
             if pose_is_free(pose):
                 break
