@@ -40,7 +40,7 @@ from torchrl.envs.transforms import Transform
 
 from .users import command_shape
 
-__all__ = ["Risk", "sensor_groups"]
+__all__ = ["Risk", "sensor_groups", "passage_width", "risk_scale_stats"]
 
 _REVERSE = ("rear_side", "zero", "max")
 
@@ -59,6 +59,39 @@ def sensor_groups(mounts_yaw_rad: np.ndarray, mounts_x: np.ndarray, side_deg: fl
         rear_r = [i for i in right if math.isclose(xs[i], xs[right].min(), abs_tol=1e-6)] if right else []
         rear = sorted(rear_l + rear_r)
     return {"front": front, "left": left, "right": right, "rear": rear}
+
+
+def passage_width(ranges, groups: dict[str, list[int]], mounts_y) -> np.ndarray:
+    """The width of the passage the chair is in, as its side sonars see it: the nearest left reading
+    plus the nearest right reading plus the lateral spread of the side mounts (the chair's width for the
+    default layout: mounts on the chassis sides). A straight wall parallel to the chair reads its
+    perpendicular distance (the 50-degree cone holds the perpendicular ray for yaw within +-25 deg), so
+    in a corridor or a doorway the estimate is its clear width; in the open it is large (readings clip
+    at the 3 m range). ``ranges`` [..., n]; ``groups`` from :func:`sensor_groups`; ``mounts_y`` the n
+    mounts' y (m). Without left or right sensors: +inf."""
+    r = np.asarray(ranges, dtype=float)
+    left, right = groups["left"], groups["right"]
+    if not left or not right:
+        return np.full(r.shape[:-1], math.inf)
+    y = np.asarray(mounts_y, dtype=float)
+    spread = float(np.mean(y[left]) - np.mean(y[right]))
+    return r[..., left].min(-1) + r[..., right].min(-1) + spread
+
+
+def risk_scale_stats(risk, threshold: float = 0.5, quantiles=(10, 50, 90)) -> dict:
+    """The scale of ``risk`` [N, k] (rows: steps; columns: r_v, r_w): per column its percentiles
+    (``p10`` ...) and the fraction of steps above ``threshold``, and the fraction with any column above
+    it (``any_above``); ``steps`` = N. An empty ``risk`` gives NaN statistics and ``steps`` 0."""
+    r = np.asarray(risk, dtype=float)
+    r = r.reshape(-1, r.shape[-1])
+    names = ("r_v", "r_w") if r.shape[1] == 2 else tuple(f"r{i}" for i in range(r.shape[1]))
+    out: dict = {"steps": int(len(r))}
+    for i, name in enumerate(names):
+        col = r[:, i]
+        out[name] = {f"p{q}": (float(np.percentile(col, q)) if len(col) else math.nan) for q in quantiles}
+        out[name]["above"] = float(np.mean(col > threshold)) if len(col) else math.nan
+    out["any_above"] = float(np.mean((r > threshold).any(1))) if len(r) else math.nan
+    return out
 
 
 class Risk(Transform):

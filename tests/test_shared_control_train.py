@@ -1,5 +1,5 @@
 """Shared control end to end on tiny budgets: train an assistive model (UC-SAC, SAC + agreeability)
-with a simulated user in the arena, resume it with the user's random stream restored, evaluate it
+with a simulated user in its world, resume it with the user's random stream restored, evaluate it
 on the combined WST scenario (wcrl.evaluate_shared), and the showcase."""
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from wcrl.config import compose
 from wcrl.evaluate_shared import evaluate_user
 from wcrl.train import Trainer, seeded_transforms, train
 
-# the tiny budget of tests/conftest.py, shorter, with the laggy user in the arena
+# the tiny budget of tests/conftest.py, shorter, with the laggy user in the assist world (procedural buildings)
 ASSIST = ["+experiment=assist", "user=laggy", "train.total_steps=120", "train.init_random_steps=40", "train.batch_size=16",
           "train.eval_every=120", "train.checkpoint_every=60", "world.max_steps=40"]
 
@@ -120,11 +120,11 @@ def test_export_of_an_assistive_model_matches_the_policy(trained, tmp_path):
                                         pytest.param("twitchy", 1.2, marks=pytest.mark.slow),
                                         pytest.param("optimal", 0.5, marks=pytest.mark.slow)])
 def test_assist_experiment_composes_per_user_target_divergence(user, delta):
-    """`-m +experiment=assist user=shaky,laggy,twitchy` (Table 4.1): each job is UC-SAC in the arena
+    """`-m +experiment=assist user=shaky,laggy,twitchy` (Table 4.1): each job is UC-SAC in the procedural buildings
     on the shared-control task with the user's delta of Table 4.1 as the loss's target divergence."""
     from omegaconf import OmegaConf
 
     cfg = compose("train", ["+experiment=assist", f"user={user}"])
-    assert cfg.algo.name == "uc_sac" and cfg.world.name == "arena" and cfg.task.reward.mode == "shared_control"
+    assert cfg.algo.name == "uc_sac" and cfg.world.name == "procedural" and cfg.task.reward.mode == "shared_control"
     assert OmegaConf.to_container(cfg, resolve=True)["algo"]["loss"]["delta"] == pytest.approx(delta)
     assert cfg.user.name == user

@@ -1,13 +1,18 @@
 # @package _global_
-# Train an assistive (shared-control) model, Sec. 4.5.1: arena world, simulated user, UC-SAC.
+# Train an assistive (shared-control) model, Sec. 4.5.1: simulated user, UC-SAC, in the Chapter 3
+# procedural buildings (world=procedural: 1-2 m corridors, 0.9-1.2 m doors, rooms with furniture,
+# ramps; 3 chained goals the user drives to), not the thesis's open arena, whose obstacles stay
+# >= 1.3 m apart so that no training state looks like the test track's doors and 1 m corridors
+# (docs/decisions.md, "Where the assistive agents train"; docs/results/ch4/risk_scale.md).
 #   python -m wcrl.train +experiment=assist user=laggy
+#   python -m wcrl.train +experiment=assist user=laggy world=arena                # the thesis's arena (Fig. 4.2)
 #   python -m wcrl.train -m +experiment=assist user=shaky,laggy,twitchy            # Table 4.1
 #   python -m wcrl.train +experiment=assist user=laggy algo=sac_agreeability       # Table 4.2 baseline
 #   python -m wcrl.train +experiment=assist user=laggy algo.loss.risk_discount=false  # Fig. 4.7 ablation
 #   python -m wcrl.train +experiment=assist user=laggy randomization=sim2real      # Sec. 4.6.2 (real chair)
 defaults:
   - override /task: shared_control
-  - override /world: arena
+  - override /world: procedural
   - override /algo: uc_sac
   - _self_
 

@@ -11,11 +11,12 @@
     python -m wcrl.reproduce all [--episodes N] [--from-shipped]             # every one of them
     python -m wcrl.reproduce study --runs <folder> [--kind joystick|head]   # Sec. 4.6.3 / 5.5 from recorded runs
     python -m wcrl.reproduce select --run outputs/train/<run> [--episodes 10]  # the checkpoint to ship (wst_train only)
+    python -m wcrl.reproduce risk_scale [--steps 3000]                       # the Eq. 4.10-4.11 risk per world, unassisted
 
 Outputs (``--out`` changes the folder): ``docs/results/table3_4.md``, ``table3_5.md``, ``hall.md``
 (with the evaluation folders ``table3_4/``, ``table3_5/``, ``hall/``), ``docs/results/ch4/``
-(``table4_*.md``, ``fig4_7*.md|png``, ``fig4_3.md|png``, the cached ``cells/`` and ``sweep/``) and
-``docs/results/ch5/table5_5.md``. Rates carry their 95 % Wilson score interval
+(``table4_*.md``, ``fig4_7*.md|png``, ``fig4_3.md|png``, ``risk_scale.md|json``, the cached ``cells/`` and
+``sweep/``) and ``docs/results/ch5/table5_5.md``. Rates carry their 95 % Wilson score interval
 (:mod:`wcrl.reproduce.stats`); ``--from`` is described in :mod:`wcrl.reproduce.runs` (Chapter 4:
 :mod:`wcrl.reproduce.chapter4`).
 """
@@ -98,8 +99,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--assist", default="uc_sac_laggy_wst,uc_sac_laggy_dr")
     p.add_argument("--out", default=str(RESULTS / "ch5"))
 
+    from .risk_scale import add_parser as _add_risk_scale
     from .select import add_parser as _add_select
     _add_select(sub)
+    _add_risk_scale(sub)
     p = sub.add_parser("study", help="Sec. 4.6.3 / 5.5 study tables from recorded runs (wcrl.study: --runs DIR ...)",
                        add_help=False)
     p.add_argument("rest", nargs=argparse.REMAINDER)
@@ -185,6 +188,9 @@ def main(argv: list[str] | None = None):
     if args.table == "select":
         from .select import main as run_select
         return run_select(args)
+    if args.table == "risk_scale":
+        from .risk_scale import run_risk_scale
+        return run_risk_scale(args)
     return {a[0]: main(a) for a in all_argvs(args)}
 
 

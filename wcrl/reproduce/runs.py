@@ -172,12 +172,20 @@ def randomized(cfg: dict) -> bool:
             or any(_positive(s.get("noise_std")) for s in ranges.values() if isinstance(s, dict)))
 
 
+#: the world ``+experiment=assist`` trains in (``conf/experiment/assist.yaml``; docs/decisions.md, "Where
+#: the assistive agents train"): a run there is the plain variant (``uc_sac_laggy``)
+ASSIST_WORLD = "procedural"
+
+
 def shared_control_variant(run: Run) -> str | None:
     """The Chapter 4 variant of a run, as ``policies/manifest.yaml`` names it, or None (not a
     shared-control run): ``<algo>_<user>`` (``algo.name``: uc_sac | sac_agreeability; ``user.name``),
     then ``_norisk`` (``algo.loss.risk_discount`` false: the Fig. 4.7 ablation) or ``_riskoff``
     (``task.risk.enabled`` false: risk 0 in the observation as well, a variant of no table), ``_dr``
-    (:func:`randomized`) and ``_wst`` (``world`` wst_train; another world than the arena: ``_<world>``)."""
+    (:func:`randomized`) and the training world: none for :data:`ASSIST_WORLD` (the world
+    ``+experiment=assist`` trains in), ``_wst`` for wst_train, ``_<world>`` for any other (``_arena``:
+    the thesis's arena, the world of the shipped ``policies/uc_sac_*`` models without a suffix, so
+    with ``--shipped-fallback`` a missing ``uc_sac_laggy`` is filled by an arena-trained model)."""
     cfg = run.config
     if _select(cfg, "task.reward.mode") != "shared_control":
         return None
@@ -189,8 +197,8 @@ def shared_control_variant(run: Run) -> str | None:
         name += "_norisk"
     if randomized(cfg):
         name += "_dr"
-    world = _select(cfg, "world.name") or run.choice("world") or "arena"
-    return name + ("" if world == "arena" else "_wst" if world == "wst_train" else f"_{world}")
+    world = _select(cfg, "world.name") or run.choice("world") or ASSIST_WORLD
+    return name + ("" if world == ASSIST_WORLD else "_wst" if world == "wst_train" else f"_{world}")
 
 
 def cache_key(run: Run) -> Path:

@@ -1,0 +1,65 @@
+"""Where the assistive agents train (issue 17, docs/decisions.md "Where the assistive agents train"):
+``+experiment=assist`` trains in the Chapter 3 procedural buildings (doors down to 0.9 m, corridors down
+to 1 m), ``world=arena`` keeps the thesis's arena; and the risk-scale measurement
+(``python -m wcrl.reproduce risk_scale``, :mod:`wcrl.reproduce.risk_scale`)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from wcrl.config import compose
+
+
+def test_assist_trains_in_the_procedural_buildings_with_track_sized_gaps():
+    from wcrl.envs.factory import _generator_config
+    from wcrl.reproduce.runs import ASSIST_WORLD
+
+    cfg = compose("train", ["+experiment=assist", "user=laggy"])
+    assert cfg.world.name == "procedural" == ASSIST_WORLD and cfg.task.reward.mode == "shared_control"
+    gen = _generator_config(cfg)
+    assert gen.door_width[0] == pytest.approx(0.9) and gen.corridor_width[0] == pytest.approx(1.0)
+    assert gen.corridor_width[1] >= 1.5 and gen.n_goals == 3
+    assert compose("train", ["+experiment=assist", "user=laggy", "world=arena"]).world.name == "arena"
+
+
+def test_passage_width_and_risk_stats():
+    from wcrl.envs.risk import passage_width, risk_scale_stats, sensor_groups
+    from wcrl.sim.robot import RobotParams
+    from wcrl.sim.sensors import default_sonar_layout
+
+    m = np.asarray(default_sonar_layout(RobotParams()), dtype=float)
+    groups = sensor_groups(np.radians(m[:, 2]), m[:, 0])
+    ranges = np.full((2, 11), 3.0)
+    ranges[0, groups["left"]] = [0.3, 0.13, 0.4]
+    ranges[0, groups["right"]] = [0.2, 0.5, 0.13]
+    w = passage_width(ranges, groups, m[:, 1])
+    assert w[0] == pytest.approx(0.13 + 0.13 + 0.64) and w[1] == pytest.approx(6.64)
+    s = risk_scale_stats(np.array([[0.0, 1.0], [0.2, 0.6], [0.9, 0.1], [0.4, 0.4]]))
+    assert s["steps"] == 4 and s["r_v"]["above"] == 0.25 and s["r_w"]["above"] == 0.5 and s["any_above"] == 0.75
+    assert s["r_v"]["p50"] == pytest.approx(0.3)
+    empty = risk_scale_stats(np.zeros((0, 2)))
+    assert empty["steps"] == 0 and math.isnan(empty["r_w"]["p90"])
+
+
+@pytest.mark.slow
+def test_risk_scale_measures_a_short_rollout(tmp_path):
+    from wcrl.reproduce.__main__ import main
+    from wcrl.reproduce.risk_scale import SUBSETS
+
+    results = main(["risk_scale", "--steps", "40", "--worlds", "procedural,wst_train", "--users", "laggy",
+                    "--out", str(tmp_path)])
+    assert set(results) == {"procedural", "wst_train"}
+    for world, by_user in results.items():
+        m = by_user["laggy"]
+        assert m["steps"] == 40 and set(m["subsets"]) == {label for label, _ in SUBSETS}
+        everything = m["subsets"]["all"]
+        assert everything["steps"] == 40 and everything["share"] == 1.0
+        for s in m["subsets"].values():
+            assert 0.0 <= s["share"] <= 1.0 and s["steps"] <= 40
+            for k in ("r_v", "r_w"):
+                vals = [s[k][q] for q in ("p10", "p50", "p90")]
+                assert all(math.isnan(v) for v in vals) if s["steps"] == 0 else all(0.0 <= v <= 1.0 for v in vals)
+    text = (tmp_path / "risk_scale.md").read_text()
+    assert "| wst_train | laggy | passage < 1.2 m |" in text and (tmp_path / "risk_scale.json").is_file()
