@@ -9,11 +9,6 @@ from wcrl.baselines.astar import astar
 from wcrl.sim.generator import GeneratorConfig, generate_world
 
 
-def _length(path) -> float:
-    pts = np.asarray(path, float)
-    return float(np.hypot(*np.diff(pts, axis=0).T).sum())
-
-
 @pytest.fixture(scope="module")
 def world():
     return generate_world(GeneratorConfig(), np.random.default_rng(2))
@@ -28,7 +23,7 @@ def test_coarse_path_lengths_match_astar_on_the_inflated_grid(world):
         i, j = rng.integers(len(pts), size=2)
         a, b = tuple(pts[i]), tuple(pts[j])
         coarse = float(world.path_lengths(a, cells[[j]])[0])
-        exact = _length(astar(world.inflated, a, b).path)
+        exact = astar(world.inflated, a, b).length
         assert math.isfinite(coarse)
         assert abs(coarse - exact) <= 0.15 * exact + 0.5, (a, b, coarse, exact)
 
@@ -42,7 +37,7 @@ def test_episode_goals_go_round_a_corner_at_most(world):
         prev = (pose.x, pose.y)
         for goal in sc.subgoals:
             d = math.dist(prev, goal)
-            assert _length(astar(world.inflated, prev, goal).path) <= ratio * d + 0.15 * d + 0.5
+            assert astar(world.inflated, prev, goal).length <= ratio * d + 0.15 * d + 0.5
             prev = goal
 
 

@@ -190,6 +190,16 @@ def _label(r: dict) -> str:
     return "Stable-Baselines3 SAC" if r["kind"] == "sb3" else f"wcrl train.collector={r['mode']}"
 
 
+def _fixed_s(r: dict) -> float:
+    """Start-up + warm-up: the wall-clock outside the learning phase."""
+    return r["wall_s"] - r["learn_s"]
+
+
+def _rate_x(r: dict, ref: dict) -> float:
+    """Learning-phase env steps/s of ``r`` over ``ref``'s."""
+    return r["learn_steps_per_s"] / ref["learn_steps_per_s"]
+
+
 def table(results: list[dict], a) -> str:
     import torch
 
@@ -215,12 +225,12 @@ def table(results: list[dict], a) -> str:
     ]
     for r in results:
         base, ref = sync.get(r["device"]), sb3.get(r["device"])
-        x_sync = f"{r['learn_steps_per_s'] / base['learn_steps_per_s']:.2f}" if base and r["kind"] == "wcrl" else "-"
+        x_sync = f"{_rate_x(r, base):.2f}" if base and r["kind"] == "wcrl" else "-"
         x_sb3 = f"{ref['wall_s'] / r['wall_s']:.2f}" if ref else "-"
-        x_sb3_rate = f"{r['learn_steps_per_s'] / ref['learn_steps_per_s']:.2f}" if ref and r["kind"] == "wcrl" else "-"
+        x_sb3_rate = f"{_rate_x(r, ref):.2f}" if ref and r["kind"] == "wcrl" else "-"
         dev = r["device"] if r["device"] == "cpu" else f"{r['device']} ({r['device_name']})"
         cpu = f"{r['cpu_s']:.0f}" + (f" + {r['cpu_s_workers']:.0f}" if r.get("cpu_s_workers", 0) >= 0.5 else "")
-        lines.append(f"| {_label(r)} | {dev} | {r['wall_s']:.1f} | {r['wall_s'] - r['learn_s']:.1f} | {r['learn_steps_per_s']:.0f} "
+        lines.append(f"| {_label(r)} | {dev} | {r['wall_s']:.1f} | {_fixed_s(r):.1f} | {r['learn_steps_per_s']:.0f} "
                      f"| {r['updates_per_s']:.1f} | {x_sync} | {x_sb3} | {x_sb3_rate} | {cpu} |")
     return "\n".join(lines) + "\n"
 
@@ -231,7 +241,7 @@ def verdicts(results: list[dict]) -> list[str]:
     for (kind, mode, device), r in by.items():
         base = by.get(("wcrl", "sync", device))
         if kind == "wcrl" and mode == "async" and base:
-            x = r["learn_steps_per_s"] / base["learn_steps_per_s"]
+            x = _rate_x(r, base)
             ok = "PASS" if x >= ASYNC_TARGET else "FAIL"
             out.append(f"{ok}: async on {device} at {x:.2f} x the sync loop's env steps/s (target >= {ASYNC_TARGET} x on 2 cores; "
                        f"this machine has {_cores()})")
@@ -241,8 +251,8 @@ def verdicts(results: list[dict]) -> list[str]:
             target = f" (target >= {SB3_TARGET} x)" if device == "cpu" else ""
             ok = ("PASS: " if x >= SB3_TARGET else "FAIL: ") if device == "cpu" else ""
             out.append(f"{ok}{mode} on {device}: SB3 takes {x:.2f} x the wall-clock{target}; over the learning phase "
-                       f"{r['learn_steps_per_s'] / ref['learn_steps_per_s']:.2f} x SB3's env steps/s (start-up and warm-up "
-                       f"{r['wall_s'] - r['learn_s']:.0f} s against SB3's {ref['wall_s'] - ref['learn_s']:.0f} s)")
+                       f"{_rate_x(r, ref):.2f} x SB3's env steps/s (start-up and warm-up "
+                       f"{_fixed_s(r):.0f} s against SB3's {_fixed_s(ref):.0f} s)")
     return out
 
 
