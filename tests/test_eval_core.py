@@ -104,3 +104,34 @@ def test_batched_episodes_are_the_first_to_finish():
         assert torch.equal(eps[0].root["action"], eps[0].root["user_action"])
     finally:
         env.close()
+
+
+@pytest.mark.slow
+def test_episodes_keep_the_world_they_ran_in():
+    """world=procedural: each chair has its own building, redrawn here every episode; an Episode keeps
+    the one it ran in (what wcrl.evaluate draws it over), not the env's world at the end."""
+    from wcrl.envs import make_env
+    from wcrl.eval import run_episodes
+
+    cfg = compose("config", ["world=procedural", "world.max_steps=8", "world.generator.regenerate_every=1"])
+    env = make_env(cfg, seed=0, num_envs=2)
+    try:
+        env.set_seed(0)
+        base = env.base_env
+        seen = []  # the chairs' worlds after each reset, in order
+
+        def policy(td):
+            seen.extend(task.world for task in base.tasks if not any(task.world is w for w in seen))
+            return td.set("action", torch.zeros(2, 2))
+
+        eps = run_episodes(env, policy, 4)
+        assert [e.env_index for e in eps] == [0, 1, 0, 1] and all(e.steps == 8 for e in eps)
+        worlds = [e.world for e in eps]
+        assert all(any(w is s for s in seen) for w in worlds)  # a world a chair was in ...
+        assert len({id(w) for w in worlds}) == 4  # ... each episode its own (two chairs, regenerate_every=1)
+        assert worlds[2] is not base.tasks[0].world  # chair 0 has moved on since: the env's world is not its
+        for e in eps:
+            (x0, y0, x1, y1), (x, y) = e.world.bounds, e.path_xy[0]
+            assert x0 <= x <= x1 and y0 <= y <= y1 and e.arena is None
+    finally:
+        env.close()

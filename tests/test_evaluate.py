@@ -276,3 +276,49 @@ def test_evaluate_runs_chairs_side_by_side(tiny_checkpoint, tmp_path):
     res = evaluate(cfg, tmp_path)
     assert res["summary"][0]["episodes"] == 3
     assert len((tmp_path / "eval_episodes.csv").read_text().strip().splitlines()) == 4
+
+
+def test_trajectories_are_drawn_over_the_world_each_episode_ran_in(tmp_path, monkeypatch):
+    """One figure per world the drawn episodes ran in (procedural buildings, arena layouts), each with
+    only its own episodes and its arena layout; one world: trajectories.png alone, as always."""
+    from types import SimpleNamespace
+
+    from wcrl.evaluate import draw_trajectories
+
+    drawn = []
+    monkeypatch.setattr("wcrl.render.save_world_png", lambda world, path, **kw: drawn.append((world, path, kw)) or path)
+    a, b = (SimpleNamespace(name="procedural", description=f"building {k}") for k in "ab")
+    layout = object()
+
+    def row(ep, scene):
+        return {"scenario": "procedural", "episode": ep, "goals_reached": 0, "n_goals": 3, "xy": [[0.0, 0.0]],
+                "crash_xy": [], "scene": scene}
+
+    rows = [row(0, (a, None)), row(1, (b, None)), row(2, (a, None)), row(3, (a, layout))]
+    paths = draw_trajectories(rows, tmp_path, "sac")
+    assert paths == [tmp_path / "trajectories.png", tmp_path / "trajectories_2.png", tmp_path / "trajectories_3.png"]
+    assert [(w, kw["arena"], [t["label"].split()[1] for t in kw["trajectories"]]) for w, _, kw in drawn] == [
+        (a, None, ["#0", "#2"]), (b, None, ["#1"]), (a, layout, ["#3"])]
+    assert drawn[1][2]["title"] == "sac on procedural (world 2 of 3: building b)"
+    drawn.clear()
+    assert draw_trajectories(rows[:1], tmp_path, "sac") == [tmp_path / "trajectories.png"]
+    assert drawn[0][2]["title"] == "sac on procedural"
+
+
+@pytest.mark.slow
+def test_evaluate_draws_each_chair_over_its_own_building(tiny_checkpoint, tmp_path, monkeypatch):
+    """world=procedural with two chairs: each chair's first episode runs in its own generated building,
+    and each is drawn over that building (two figures), not both over the env's world at the end."""
+    import wcrl.render
+    from wcrl.evaluate import evaluate
+
+    drawn = []
+    save = wcrl.render.save_world_png
+    monkeypatch.setattr("wcrl.render.save_world_png",
+                        lambda world, path, **kw: drawn.append((world, kw)) or save(world, path, **kw))
+    cfg = compose("evaluate", [f"checkpoint={tiny_checkpoint}", "world=procedural", "eval.num_envs=2", "eval.episodes=2",
+                               "eval.max_steps=20", "eval.draw_episodes=2", "eval.latency_samples=5"])
+    evaluate(cfg, tmp_path)
+    assert len(drawn) == 2 and drawn[0][0] is not drawn[1][0]
+    assert [len(kw["trajectories"]) for _, kw in drawn] == [1, 1]
+    assert (tmp_path / "trajectories.png").stat().st_size > 10_000 and (tmp_path / "trajectories_2.png").exists()

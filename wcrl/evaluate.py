@@ -13,7 +13,10 @@ subgoals in order.
 Per scenario: full-scenario success, goal success (reached subgoals / subgoals), collisions per
 episode, completion time in seconds and in steps (successful episodes), episode reward, mean
 clearance; plus the policy's decision latency at batch 1 (p50/p99) and its control rate.
-Written as ``eval_summary.{csv,md,json}``, ``eval_episodes.csv`` and ``trajectories.png``.
+Written as ``eval_summary.{csv,md,json}``, ``eval_episodes.csv`` and ``trajectories.png``: the first
+``eval.draw_episodes`` episodes of each scenario, each over the world it ran in (:func:`draw_trajectories`:
+one figure per world; ``world=procedural`` and ``world=arena`` change worlds between episodes and chairs,
+their further worlds go to ``trajectories_2.png``, ...).
 """
 from __future__ import annotations
 
@@ -74,7 +77,7 @@ def run_episodes(env, policy, scenario: str, episodes: int, deterministic: bool)
             "scenario": scenario, "episode": ep.index, "success": m["full_success"], "goals_reached": m["goals_reached"],
             "n_goals": m["n_goals"], "collisions": m["collisions"], "steps": m["steps"], "time_s": m["time_s"],
             "reward": m["reward"], "mean_clearance_m": m["mean_clearance_m"], "safety_stops": m["safety_stops"],
-            "xy": ep.xy, "crash_xy": ep.crash_xy,
+            "xy": ep.xy, "crash_xy": ep.crash_xy, "scene": (ep.world, ep.arena),  # what it ran in (drawn on)
             # per step, after it: (x, y, yaw), nearest range reading, subgoals reached so far
             "trace": {"pose": nxt["true_pose"].numpy(), "clearance": nxt["clearance"].reshape(-1).numpy(),
                       "subgoal_index": nxt["subgoal_index"].reshape(-1).numpy()},
@@ -102,7 +105,7 @@ def write_tables(summary: list[dict], episodes: list[dict], out: Path, extra: di
         w = csv.DictWriter(fh, fieldnames=SUMMARY_COLUMNS)
         w.writeheader()
         w.writerows(summary)
-    cols = [c for c in episodes[0] if c not in ("xy", "crash_xy", "trace")] if episodes else []
+    cols = [c for c in episodes[0] if c not in ("xy", "crash_xy", "trace", "scene")] if episodes else []
     with open(out / "eval_episodes.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=cols)
         w.writeheader()
@@ -113,6 +116,45 @@ def write_tables(summary: list[dict], episodes: list[dict], out: Path, extra: di
     lines += ["", f"Decision latency at batch 1: p50 {extra['p50_ms']:.3f} ms, p99 {extra['p99_ms']:.3f} ms ({extra['rate_hz']:.0f} Hz)."]
     (out / "eval_summary.md").write_text("\n".join(lines) + "\n")
     (out / "eval_summary.json").write_text(json.dumps({"summary": summary, "latency": extra}, indent=2))
+
+
+def scene_groups(rows: list[dict]) -> list[tuple]:
+    """``rows`` grouped by the world they ran in: ``(world, arena, rows)`` per distinct ``row["scene"]``
+    (the :class:`~wcrl.sim.world.World` and arena layout of :class:`wcrl.eval.Episode`, the same objects
+    for the episodes of one world: compared with ``is``), in the order of first use."""
+    groups: list[tuple] = []
+    for r in rows:
+        world, arena = r["scene"]
+        for w, a, members in groups:
+            if w is world and a is arena:
+                members.append(r)
+                break
+        else:
+            groups.append((world, arena, [r]))
+    return groups
+
+
+def draw_trajectories(rows: list[dict], out_dir: Path, policy_name: str, world=None) -> list[Path]:
+    """Draw each episode of ``rows`` over the world it ran in, one figure per world (:func:`scene_groups`):
+    ``trajectories.png`` for the first, ``trajectories_2.png``, ... for further ones. A world file is one
+    world (one figure, as always); with ``world=procedural`` every chair has its own generated building,
+    redrawn every ``regenerate_every`` episodes, and ``world=arena`` re-samples its obstacles every
+    ``respawn_every`` episodes (drawn with them): drawing every episode over one of them would show
+    trajectories through walls and crashes in open space. With several worlds each title says which
+    world of how many it is. No rows: ``world`` alone. Returns the paths written."""
+    from .render import save_world_png
+
+    groups = scene_groups(rows) or [(world, None, [])]
+    paths = []
+    for k, (world, arena, members) in enumerate(groups, 1):
+        trajs = [{"xy": r["xy"], "label": f"{r['scenario']} #{r['episode']} ({r['goals_reached']}/{r['n_goals']})",
+                  "crashes": r["crash_xy"]} for r in members]
+        title = f"{policy_name} on {world.name}"
+        if len(groups) > 1:
+            title += f" (world {k} of {len(groups)}: {world.description or world.name})"
+        path = out_dir / ("trajectories.png" if k == 1 else f"trajectories_{k}.png")
+        paths.append(save_world_png(world, path, trajectories=trajs, arena=arena, title=title))
+    return paths
 
 
 def eval_task_overrides(e: DictConfig | None = None) -> dict:
@@ -171,11 +213,7 @@ def evaluate(cfg: DictConfig, out_dir: Path) -> dict:
         print(" ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}" for k, v in summary[-1].items()))
     latency = decision_latency(policy, env, int(e.latency_samples))
     write_tables(summary, episodes, out_dir, latency)
-    from .render import save_world_png
-
-    show = [r for r in episodes if r["episode"] < int(e.draw_episodes)]
-    trajs = [{"xy": r["xy"], "label": f"{r['scenario']} #{r['episode']} ({r['goals_reached']}/{r['n_goals']})", "crashes": r["crash_xy"]} for r in show]
-    save_world_png(world, out_dir / "trajectories.png", trajectories=trajs, title=f"{name} on {world.name}")
+    draw_trajectories([r for r in episodes if r["episode"] < int(e.draw_episodes)], out_dir, name, world)
     env.close()
     print(f"latency p50 {latency['p50_ms']:.3f} ms p99 {latency['p99_ms']:.3f} ms; wrote {out_dir / 'eval_summary.md'}")
     return {"summary": summary, "latency": latency}

@@ -46,6 +46,17 @@ class PathFollower:
         self._seg = 0  # index of the current segment's start vertex
         self._turning = False  # turning in place (turn_done_deg hysteresis)
 
+    def start_at(self, s: float) -> None:
+        """Begin following at arc length ``s`` of the path (a chair started part-way along it, e.g.
+        at a training start): the current segment is the one that holds ``s``."""
+        self.reset()
+        for i, (a, b) in enumerate(zip(self.path[:-1], self.path[1:])):
+            seg = math.dist(a, b)
+            if s <= seg or i == len(self.path) - 2:
+                self._seg = i
+                return
+            s -= seg
+
     def _is_corner(self, i: int) -> bool:
         if i <= 0 or i >= len(self.path) - 1:
             return False

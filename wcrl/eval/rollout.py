@@ -15,6 +15,11 @@ episode (the per-step rewards, clearances, crashes, subgoal indices, poses, acti
   (``env.step_and_maybe_reset``); episode ``i`` is the ``i``-th to finish, so the set of episodes is
   fixed by the seed.
 
+Each episode keeps the world it ran in (:attr:`Episode.world`, :attr:`Episode.arena`: the chair's
+``task.world`` and ``sim.arena`` right after its reset): with ``world=procedural`` every chair has its
+own generated building, redrawn every ``regenerate_every`` episodes, and the arena re-samples its
+obstacles every ``respawn_every`` episodes, so a trajectory is drawn over its own episode's world only.
+
 :func:`episode_metrics` is the metric set (:data:`METRICS`) of one episode; every evaluator (the
 tables of ``wcrl.evaluate``, ``wcrl.evaluate_shared``, ``wcrl.drive``, the planner job and the
 trainer's evaluation) reads its columns from it. ``precision`` is how step values are added up:
@@ -28,12 +33,16 @@ import inspect
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
+
+if TYPE_CHECKING:
+    from ..sim.procedural import ArenaLayout
+    from ..sim.world import World
 
 __all__ = ["DriverPolicy", "Episode", "run_episodes", "episode_metrics", "end_reason", "METRICS", "latency"]
 
@@ -90,7 +99,8 @@ class DriverPolicy(TensorDictModuleBase):
 @dataclass
 class Episode:
     """One finished episode: per-step values (dim 0 = step, the env's own shapes and dtypes; the
-    values after each step), the pose it started from and its number of subgoals."""
+    values after each step), the pose it started from, its number of subgoals and the world it ran in
+    (the objects themselves, shared by the episodes of one world: compare them with ``is``)."""
 
     index: int  # the i-th episode to finish
     env_index: int  # the chair it ran on (0 for an unbatched env)
@@ -100,6 +110,8 @@ class Episode:
     root: dict[str, torch.Tensor] = field(default_factory=dict)  # ROOT_KEYS the driver wrote / saw -> [T, ...]
     terminated: bool = False
     truncated: bool = False
+    world: World | None = None  # the chair's World (a generated building: its own object per generation)
+    arena: ArenaLayout | None = None  # the arena's obstacles of the episode (world.procedural), else None
 
     @property
     def steps(self) -> int:
@@ -156,6 +168,11 @@ def run_episodes(env, policy, episodes: int, *, max_steps: int | None = None,
         return _batched(env, base, policy, episodes)
 
 
+def _scene(base, i: int = 0) -> tuple:
+    """(world, arena) chair ``i`` is in now: after a reset, those of the episode it starts."""
+    return base.tasks[i].world, base.sims[i].arena
+
+
 def _reset_driver(policy) -> None:
     if isinstance(policy, DriverPolicy):
         policy.reset()
@@ -168,7 +185,7 @@ def _unbatched(env, base, policy, episodes, max_steps, before_episode) -> list[E
             before_episode(ep)
         td = env.reset()
         _reset_driver(policy)
-        start = td["true_pose"].clone()
+        start, (world, arena) = td["true_pose"].clone(), _scene(base)
         nxt_steps: dict[str, list] = {k: [] for k in NEXT_KEYS}
         root_steps: dict[str, list] = {}
         for i in range(max_steps):
@@ -187,7 +204,7 @@ def _unbatched(env, base, policy, episodes, max_steps, before_episode) -> list[E
                 break
         out.append(Episode(ep, 0, len(base.task.subgoals), start, {k: torch.stack(v) for k, v in nxt_steps.items()},
                            {k: torch.stack(v) for k, v in root_steps.items()},
-                           bool(nxt["terminated"].any()), bool(nxt["truncated"].any())))
+                           bool(nxt["terminated"].any()), bool(nxt["truncated"].any()), world, arena))
     return out
 
 
@@ -199,6 +216,7 @@ def _batched(env, base, policy, episodes) -> list[Episode]:
     td = env.reset()
     starts = [0] * n  # global step index of each chair's current episode
     start_pose = td["true_pose"].reshape(n, -1).clone()
+    scenes = [_scene(base, i) for i in range(n)]  # (world, arena) of each chair's current episode
     t = 0
     while len(out) < episodes:
         td = _apply(policy, td)
@@ -219,9 +237,10 @@ def _batched(env, base, policy, episodes) -> list[Episode]:
                 out.append(Episode(len(out), i, n_goals[i], start_pose[i].clone(),
                                    {k: torch.stack([s[0][k][i] for s in steps]) for k in NEXT_KEYS},
                                    {k: torch.stack([s[1][k][i] for s in steps]) for k in steps[0][1]},
-                                   bool(term[i]), bool(trunc[i])))
+                                   bool(term[i]), bool(trunc[i]), *scenes[i]))
             starts[i] = t + 1
             start_pose[i] = reset_pose[i]
+            scenes[i] = _scene(base, i)
         drop = min(starts) - offset
         if drop > 0:
             del buf[:drop]

@@ -199,7 +199,12 @@ class NavigationTask:
         self._ranges[key] = (lo, hi, s_prev)
         return self._ranges[key]
 
-    def _sample_train_start(self, scenario: Scenario, k: int) -> Pose2D:
+    def train_start(self, scenario: Scenario, k: int) -> tuple[Pose2D, float]:
+        """A training start for subgoal ``k`` (Sec. 3.5.1) and its arc length along the reference path:
+        a point of the path between subgoal k-1 and ``start_goal_clearance`` before subgoal k, moved
+        sideways by up to ``start_lateral_jitter`` and turned by up to ``start_yaw_jitter_deg``; the
+        first free one of 20 draws (else the scenario start, or subgoal k-1 on the path).
+        ``python -m wcrl.reproduce training_starts`` checks that the scripted driver recovers from them."""
         path = list(scenario.path)
         lo, hi, s_prev = self._start_range(scenario, k)
         for _ in range(20):
@@ -209,11 +214,11 @@ class NavigationTask:
             yaw = tangent + math.radians(float(self.rng.uniform(-1, 1)) * self.cfg.start_yaw_jitter_deg)
             pose = Pose2D(x - math.sin(tangent) * lateral, y + math.cos(tangent) * lateral, yaw)
             if self.sim.pose_is_free(pose):
-                return pose
+                return pose, s
         if k == 0:
-            return scenario.start
+            return scenario.start, 0.0
         x, y, tangent = point_along(path, s_prev)
-        return Pose2D(x, y, tangent)
+        return Pose2D(x, y, tangent), s_prev
 
     def _jittered(self, start: Pose2D) -> Pose2D:
         """The scenario start moved by the eval jitter (evaluation over many episodes, Sec. 3.5.2),
@@ -254,7 +259,7 @@ class NavigationTask:
         elif self.cfg.reset_mode == "train":  # Sec. 3.5.1: a random scenario, subgoal and start pose along the track
             scenario = self._train_scenarios[int(self.rng.integers(len(self._train_scenarios)))]
             k = int(self.rng.integers(len(scenario.subgoals)))
-            pose = self._sample_train_start(scenario, k)
+            pose, _ = self.train_start(scenario, k)
         else:
             scenario = self.world.scenario(self.cfg.scenario) if self.cfg.scenario else self.world.scenarios[0]
             k, pose = 0, self._jittered(scenario.start)

@@ -1,0 +1,53 @@
+"""Sec. 3.5.1 training starts on the track are ones the scripted driver recovers from (wcrl.reproduce.training_starts)."""
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from wcrl.drivers import PathFollower
+from wcrl.sim.world import Pose2D
+
+
+def test_start_at_picks_the_segment_that_holds_the_arc_length():
+    f = PathFollower([(0, 0), (2, 0), (2, 3), (0, 3)])
+    for s, seg in ((0.0, 0), (1.9, 0), (2.5, 1), (4.99, 1), (5.5, 2), (99.0, 2)):
+        f.start_at(s)
+        assert f._seg == seg, (s, f._seg)
+
+
+@pytest.fixture(scope="module")
+def track():
+    from wcrl.config import compose
+    from wcrl.envs import make_env
+
+    env = make_env(compose("train", ["world=wst_train"]), seed=3, num_envs=1)
+    yield env.base_env.task, env.base_env.sim
+    env.close()
+
+
+@pytest.mark.slow
+def test_sampled_sc2_training_starts_are_recovered(track):
+    from wcrl.reproduce.training_starts import drive_from
+
+    task, sim = track
+    sc2 = task.world.scenario("sc2")
+    for k in range(len(sc2.subgoals)):
+        pose, s = task.train_start(sc2, k)
+        assert drive_from(sim, task, sc2, k, pose, s, 1200) == "recovered", (k, pose)
+
+
+@pytest.mark.slow
+def test_a_start_beside_the_lift_door_axis_is_not_recovered(track):
+    """The check can fail: 0.3 m off the 0.9 m lift door's axis, 0.8 m before it, facing the door,
+    the follower's approach clips the jamb (0.13 m side clearance)."""
+    from wcrl.reproduce.training_starts import drive_from
+
+    task, sim = track
+    sc2 = task.world.scenario("sc2")
+    pose = Pose2D(12.8, 2.95 + 0.3, 0.0)
+    assert sim.pose_is_free(pose)
+    path = list(sc2.path)
+    i = path.index([12.6, 2.95]) if [12.6, 2.95] in path else [tuple(p) for p in path].index((12.6, 2.95))
+    s = sum(math.dist(a, b) for a, b in zip(path[:i], path[1:i + 1])) + 0.2
+    assert drive_from(sim, task, sc2, 3, pose, s, 1200) != "recovered"
