@@ -250,3 +250,16 @@ def test_run_planner_writes_tables(tmp_path):
     lat = res["latency"]
     assert lat["decisions"] == 30 and 0 < lat["p50_ms"] <= lat["p99_ms"]
     assert "DWA" in (tmp_path / "eval_summary.md").read_text()
+
+
+@pytest.mark.parametrize("world", ["procedural", "arena"])
+def test_run_planner_refuses_worlds_without_fixed_scenarios(tmp_path, world):
+    """A generated building or the arena has random goals and no map the planner could be built on
+    before the episode: refused by name, nothing written."""
+    from wcrl.baselines.run_planner import run
+    from wcrl.config import compose
+
+    cfg = compose("planner", [f"world={world}"])
+    with pytest.raises(ValueError, match="fixed-scenario worlds"):
+        run(cfg, tmp_path)
+    assert not (tmp_path / "eval_summary.md").exists()

@@ -5,9 +5,14 @@
 
 For every scenario (or ``drive.scenarios``), one evaluation episode from the scenario's start
 (``task.reset_mode=eval``) driven by the scripted :class:`~wcrl.drivers.PathFollower` or by
-random actions. Writes, in the Hydra run directory (``outputs/drive/<date>/``):
+random actions (``world=arena`` and ``world=procedural`` draw each episode's start and goals: random
+only). Writes, in the Hydra run directory (``outputs/drive/<date>/``):
 
-- ``trajectories.png``: the world seen from above with each episode's trajectory and crashes;
+- ``trajectories.png``: the world seen from above with each episode's trajectory and crashes, each
+  episode over the world it ran in (:func:`wcrl.render.save_trajectories_png`): ``world=procedural``
+  generates a building every ``regenerate_every`` episodes and ``world=arena`` re-samples its obstacles
+  every ``respawn_every`` episodes, their further worlds go to ``trajectories_2.png``, ..., each
+  episode drawn with its own start pose and goals;
 - ``metrics.json``, ``metrics.csv``, ``metrics.md``: per scenario, full success, goals reached /
   subgoals, collisions, steps, time (s), episode reward, mean and minimum clearance, and why the
   episode ended.
@@ -49,7 +54,8 @@ def run_episode(env, scenario: str, driver) -> tuple[dict, dict]:
         "collisions": m["collisions"], "steps": m["steps"], "time_s": round(m["time_s"], 2), "reward": round(m["reward"], 2),
         "mean_clearance_m": round(m["mean_clearance_m"], 3), "min_clearance_m": round(m["min_clearance_m"], 3), "end": end,
     }
-    traj = {"xy": ep.path_xy, "label": f"{scenario} ({end}, {reached}/{n_goals})", "crashes": ep.crash_xy}
+    traj = {"xy": ep.path_xy, "crash_xy": ep.crash_xy, "label": f"{scenario} ({end}, {reached}/{n_goals})",
+            "scene": (ep.world, ep.arena), "route": ep.route}  # the rows of wcrl.render.save_trajectories_png
     return row, traj
 
 
@@ -81,19 +87,20 @@ def drive(cfg: DictConfig, out_dir: Path) -> list[dict]:
             driver = RandomDriver(int(cfg.seed))
         else:
             raise ValueError(f"unknown drive.policy {cfg.drive.policy!r}; expected 'scripted' or 'random'")
-        if world.procedural is not None and cfg.drive.policy == "scripted":
-            raise ValueError("the scripted driver follows fixed reference paths; the arena has random goals: use drive.policy=random")
+        if (world.procedural is not None or env.base_env.task.worlds is not None) and cfg.drive.policy == "scripted":
+            raise ValueError("the scripted driver follows fixed reference paths; the arena and the generated buildings "
+                             "have random goals: use drive.policy=random")
         row, traj = run_episode(env, name, driver)
         rows.append(row)
         trajs.append(traj)
         print(" ".join(f"{k}={v}" for k, v in row.items()))
     write_metrics(rows, out_dir)
-    from wcrl.render import save_world_png
+    from wcrl.render import save_trajectories_png
 
-    save_world_png(world, out_dir / "trajectories.png", trajectories=trajs, arena=env.base_env.sim.arena,
-                   title=f"{world.name}: {cfg.drive.policy} driver")
+    paths = save_trajectories_png(trajs, out_dir / "trajectories.png", lambda t: t["label"],
+                                  lambda w: f"{w.name}: {cfg.drive.policy} driver", world)
     env.close()
-    print(f"wrote {out_dir / 'trajectories.png'} and {out_dir / 'metrics.md'}")
+    print(f"wrote {', '.join(str(p) for p in paths)} and {out_dir / 'metrics.md'}")
     return rows
 
 

@@ -16,7 +16,8 @@ clearance; plus the policy's decision latency at batch 1 (p50/p99) and its contr
 Written as ``eval_summary.{csv,md,json}``, ``eval_episodes.csv`` and ``trajectories.png``: the first
 ``eval.draw_episodes`` episodes of each scenario, each over the world it ran in (:func:`draw_trajectories`:
 one figure per world; ``world=procedural`` and ``world=arena`` change worlds between episodes and chairs,
-their further worlds go to ``trajectories_2.png``, ...).
+their further worlds go to ``trajectories_2.png``, ..., and each of their episodes is drawn with its own
+start pose and goals).
 """
 from __future__ import annotations
 
@@ -77,7 +78,7 @@ def run_episodes(env, policy, scenario: str, episodes: int, deterministic: bool)
             "scenario": scenario, "episode": ep.index, "success": m["full_success"], "goals_reached": m["goals_reached"],
             "n_goals": m["n_goals"], "collisions": m["collisions"], "steps": m["steps"], "time_s": m["time_s"],
             "reward": m["reward"], "mean_clearance_m": m["mean_clearance_m"], "safety_stops": m["safety_stops"],
-            "xy": ep.xy, "crash_xy": ep.crash_xy, "scene": (ep.world, ep.arena),  # what it ran in (drawn on)
+            "xy": ep.xy, "crash_xy": ep.crash_xy, "scene": (ep.world, ep.arena), "route": ep.route,  # drawn on / with
             # per step, after it: (x, y, yaw), nearest range reading, subgoals reached so far
             "trace": {"pose": nxt["true_pose"].numpy(), "clearance": nxt["clearance"].reshape(-1).numpy(),
                       "subgoal_index": nxt["subgoal_index"].reshape(-1).numpy()},
@@ -105,7 +106,7 @@ def write_tables(summary: list[dict], episodes: list[dict], out: Path, extra: di
         w = csv.DictWriter(fh, fieldnames=SUMMARY_COLUMNS)
         w.writeheader()
         w.writerows(summary)
-    cols = [c for c in episodes[0] if c not in ("xy", "crash_xy", "trace", "scene")] if episodes else []
+    cols = [c for c in episodes[0] if c not in ("xy", "crash_xy", "trace", "scene", "route")] if episodes else []
     with open(out / "eval_episodes.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=cols)
         w.writeheader()
@@ -119,42 +120,25 @@ def write_tables(summary: list[dict], episodes: list[dict], out: Path, extra: di
 
 
 def scene_groups(rows: list[dict]) -> list[tuple]:
-    """``rows`` grouped by the world they ran in: ``(world, arena, rows)`` per distinct ``row["scene"]``
-    (the :class:`~wcrl.sim.world.World` and arena layout of :class:`wcrl.eval.Episode`, the same objects
-    for the episodes of one world: compared with ``is``), in the order of first use."""
-    groups: list[tuple] = []
-    for r in rows:
-        world, arena = r["scene"]
-        for w, a, members in groups:
-            if w is world and a is arena:
-                members.append(r)
-                break
-        else:
-            groups.append((world, arena, [r]))
-    return groups
+    """``rows`` grouped by the world they ran in, ``(world, arena, rows)`` per world, in the order of first
+    use (:func:`wcrl.render.scene_groups`)."""
+    from .render import scene_groups as groups
+
+    return groups(rows)
 
 
 def draw_trajectories(rows: list[dict], out_dir: Path, policy_name: str, world=None) -> list[Path]:
-    """Draw each episode of ``rows`` over the world it ran in, one figure per world (:func:`scene_groups`):
-    ``trajectories.png`` for the first, ``trajectories_2.png``, ... for further ones. A world file is one
-    world (one figure, as always); with ``world=procedural`` every chair has its own generated building,
-    redrawn every ``regenerate_every`` episodes, and ``world=arena`` re-samples its obstacles every
-    ``respawn_every`` episodes (drawn with them): drawing every episode over one of them would show
-    trajectories through walls and crashes in open space. With several worlds each title says which
-    world of how many it is. No rows: ``world`` alone. Returns the paths written."""
-    from .render import save_world_png
+    """Draw each episode of ``rows`` over the world it ran in, one figure per world
+    (:func:`wcrl.render.save_trajectories_png`): ``trajectories.png`` for the first, ``trajectories_2.png``,
+    ... for further ones (``world=procedural``: each chair's generated buildings, ``world=arena``: each
+    obstacle layout), an episode of a generated building or the arena with its own start pose and goals.
+    With several worlds each title says which world of how many it is. No rows: ``world`` alone.
+    Returns the paths written."""
+    from .render import save_trajectories_png
 
-    groups = scene_groups(rows) or [(world, None, [])]
-    paths = []
-    for k, (world, arena, members) in enumerate(groups, 1):
-        trajs = [{"xy": r["xy"], "label": f"{r['scenario']} #{r['episode']} ({r['goals_reached']}/{r['n_goals']})",
-                  "crashes": r["crash_xy"]} for r in members]
-        title = f"{policy_name} on {world.name}"
-        if len(groups) > 1:
-            title += f" (world {k} of {len(groups)}: {world.description or world.name})"
-        path = out_dir / ("trajectories.png" if k == 1 else f"trajectories_{k}.png")
-        paths.append(save_world_png(world, path, trajectories=trajs, arena=arena, title=title))
-    return paths
+    return save_trajectories_png(rows, out_dir / "trajectories.png",
+                                 lambda r: f"{r['scenario']} #{r['episode']} ({r['goals_reached']}/{r['n_goals']})",
+                                 lambda w: f"{policy_name} on {w.name}", world)
 
 
 def eval_task_overrides(e: DictConfig | None = None) -> dict:

@@ -29,7 +29,11 @@ Metrics per user (Sec. 4.5, Tables 4.1-4.2, Fig. 4.7), over ``eval.episodes`` ep
 
 Episodes run ``eval.num_envs`` chairs at a time (one natively batched env with partial resets);
 episode ``i`` is the ``i``-th episode to finish, so the set of episodes is fixed by the seed.
-Outputs: ``shared_eval.{csv,md,json}``, ``shared_episodes.csv`` and ``trajectories.png``.
+Outputs: ``shared_eval.{csv,md,json}``, ``shared_episodes.csv`` and ``trajectories.png``: the first
+``eval.draw_episodes`` episodes of each user, each over the world it ran in (:func:`draw_trajectories`:
+one figure per world; ``world=procedural`` gives every chair its own generated building and
+``world=arena`` re-samples its obstacles, their further worlds go to ``trajectories_2.png``, ..., each
+episode drawn with its own start pose and goals; ``world=arena`` needs ``eval.scenario=arena``).
 """
 from __future__ import annotations
 
@@ -165,7 +169,7 @@ def _build_dlaff(cfg: DictConfig, user: DictConfig, num_envs: int, seed: int):
 def run_episodes(env, policy, episodes: int, deterministic: bool, k: float, keep_xy: int = 1) -> list[dict]:
     """``episodes`` episodes over the env's chairs (batched, partial resets: :func:`wcrl.eval.run_episodes`);
     one row per episode (:func:`wcrl.eval.episode_metrics`, agreeability with ``k``); the trajectories
-    of the first ``keep_xy`` episodes."""
+    of the first ``keep_xy`` episodes, with the world they ran in (``scene``, ``route``: what they are drawn on)."""
     base = env.base_env
     max_steps = base.task.max_steps
     dt = base.sim.physics.control_period
@@ -174,12 +178,18 @@ def run_episodes(env, policy, episodes: int, deterministic: bool, k: float, keep
     for ep in core_run_episodes(env, policy, episodes, exploration=etype):
         m = episode_metrics(ep, dt, max_steps, precision="float64", agreeability_k=k)
         keep = ep.index < keep_xy
-        rows.append(_shared_row(ep.index, m, ep.xy if keep else None, ep.crash_xy if keep else None))
+        rows.append(_shared_row(ep.index, m, ep.xy if keep else None, ep.crash_xy if keep else None,
+                                (ep.world, ep.arena) if keep else None, ep.route if keep else None))
     return rows
 
 
-def _shared_row(ep: int, m: dict, xy=None, crash_xy=None) -> dict:
-    """The row of one episode in ``shared_episodes.csv``'s columns, from :func:`wcrl.eval.episode_metrics`."""
+#: the keys of a row that are drawn, not tabled: the trajectory, its crashes, its world and its start and goals
+DRAW_KEYS = ("xy", "crash_xy", "scene", "route")
+
+
+def _shared_row(ep: int, m: dict, xy=None, crash_xy=None, scene=None, route=None) -> dict:
+    """The row of one episode in ``shared_episodes.csv``'s columns, from :func:`wcrl.eval.episode_metrics`,
+    plus :data:`DRAW_KEYS` (``scene``: the episode's (world, arena), None: ``cfg.world``'s file)."""
     return {
         "episode": ep, "goals_reached": m["goals_reached"], "n_goals": m["n_goals"], "success_rate": m["goal_success"],
         "full_success": m["full_success"], "crash": m["crash"], "steps": m["steps"], "step_ratio": m["step_ratio"],
@@ -187,6 +197,7 @@ def _shared_row(ep: int, m: dict, xy=None, crash_xy=None) -> dict:
         "reward": m["reward"],
         "xy": np.zeros((0, 2), np.float32) if xy is None else np.asarray(xy).reshape(-1, 2),
         "crash_xy": np.zeros((0, 2), np.float32) if crash_xy is None else np.asarray(crash_xy).reshape(-1, 2),
+        "scene": scene, "route": route,
     }
 
 
@@ -254,7 +265,7 @@ def evaluate(cfg: DictConfig, out_dir: Path) -> list[dict]:
         w = csv.DictWriter(fh, fieldnames=COLUMNS)
         w.writeheader()
         w.writerows(summary)
-    cols = [c for c in episodes[0] if c not in ("xy", "crash_xy")]
+    cols = [c for c in episodes[0] if c not in DRAW_KEYS]
     with open(out_dir / "shared_episodes.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=cols)
         w.writeheader()
@@ -267,14 +278,19 @@ def evaluate(cfg: DictConfig, out_dir: Path) -> list[dict]:
     return summary
 
 
-def draw_trajectories(cfg: DictConfig, rows: list[dict], path: Path, title: str) -> None:
-    from .render import save_world_png
+def draw_trajectories(cfg: DictConfig, rows: list[dict], path: Path, title: str) -> list[Path]:
+    """Draw each episode of ``rows`` over the world it ran in (``row["scene"]``), one figure per world
+    (:func:`wcrl.render.save_trajectories_png`): ``path`` for the first, ``<stem>_2.png``, ... for further
+    ones; an episode of a generated building or the arena with its own start pose and goals. Rows
+    without a scene (read back from JSON: ``wcrl.reproduce``) ran in ``cfg.world``'s file; no rows: that
+    world alone (none for ``world=procedural``, which has no file). Returns the paths written."""
+    from .render import save_trajectories_png
     from .sim.world import load_world_config
 
-    world = load_world_config(cfg.world)
-    trajs = [{"xy": r["xy"], "label": f"{r['assist']} / {r['user']} ({r['goals_reached']}/{r['n_goals']})",
-              "crashes": r["crash_xy"]} for r in rows]
-    save_world_png(world, path, trajectories=trajs, title=title)
+    unseen = any(r.get("scene") is None for r in rows) or (not rows and cfg.world.get("generator") is None)
+    world = load_world_config(cfg.world) if unseen else None
+    return save_trajectories_png(rows, path, lambda r: f"{r['assist']} / {r['user']} ({r['goals_reached']}/{r['n_goals']})",
+                                 title, world)
 
 
 @hydra.main(config_path=CONFIG_PATH, config_name="evaluate_shared", version_base="1.3")

@@ -6,7 +6,12 @@ the chair drives under it), cylinders, ramps shaded by height with an arrow poin
 their grade, the world's labels, each scenario's reference path (dashed; sc1 green and sc2 red as
 in Fig. 3.8a) with its numbered subgoals (the WST task number of Table 3.2 when the scenario has
 ``tasks``) and its start pose (an arrow and the chair's outline), optional driven trajectories
-(solid, with crash points and end points) and an optional procedural arena layout (Fig. 4.2).
+(solid, with crash points and end points, and with the start pose and numbered goals of an episode
+that drew its own) and an optional procedural arena layout (Fig. 4.2).
+
+:func:`save_trajectories_png` draws episodes over the worlds they ran in, one figure per world
+(:func:`scene_groups`): ``wcrl.evaluate``, ``wcrl.evaluate_shared``, the showcase and ``wcrl.drive``
+write their ``trajectories.png`` (and ``trajectories_2.png``, ... for further worlds) with it.
 
 The figure is a bare :class:`matplotlib.figure.Figure` on an Agg canvas: no pyplot state, no
 screen, safe in worker processes and tests. A scenario whose subgoals all repeat earlier
@@ -18,7 +23,7 @@ from __future__ import annotations
 import math
 import textwrap
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 from matplotlib import colormaps
@@ -31,7 +36,7 @@ from matplotlib.patches import Circle, FancyArrow, Patch, Polygon
 from .sim.robot import RobotParams
 from .sim.world import Box, Ramp, Scenario, World
 
-__all__ = ["render_world", "save_world_png"]
+__all__ = ["render_world", "save_world_png", "scene_groups", "save_trajectories_png"]
 
 #: colours of the static geometry, by element kind
 KIND_COLORS = {
@@ -130,8 +135,11 @@ def render_world(
     """Draw ``world`` from above and return the figure (also saved to ``path`` when given).
 
     ``trajectories``: dicts ``{"xy": (N, 2) or (N, 3) poses, "label": str, "color": optional,
-    "crashes": optional (M, 2) crash points}``, drawn as solid lines with the crashes (red x) and
-    the end point marked. ``arena``: a :class:`wcrl.sim.procedural.ArenaLayout` drawn on top (its
+    "crashes": optional (M, 2) crash points, "start": optional (x, y, yaw), "goals": optional
+    [(x, y), ...]}``, drawn as solid lines with the crashes (red x) and the end point marked, and the
+    start pose (an arrow and the chair's outline) and numbered goals in the trajectory's colour (an
+    episode of a generated building or the arena, with ``show_paths=False``: its world's scenario is a
+    placeholder). ``arena``: a :class:`wcrl.sim.procedural.ArenaLayout` drawn on top (its
     obstacles in blue). ``show_paths``: draw the scenarios' reference paths, subgoals and starts.
     """
     robot = RobotParams()
@@ -276,6 +284,19 @@ def render_world(
         legend(line)
         if len(xy):
             ax.plot(xy[-1, 0], xy[-1, 1], marker="s", markersize=6, color=col, markeredgecolor="black", zorder=_Z["traj"] + 0.1)
+        if traj.get("start") is not None:
+            sx, sy, syaw = (float(v) for v in traj["start"])
+            ax.add_patch(Polygon(_chair_outline(sx, sy, syaw, robot), closed=True, fill=False, edgecolor=col, linewidth=0.9,
+                                 zorder=_Z["start"]))
+            ax.add_patch(FancyArrow(sx, sy, 0.6 * math.cos(syaw), 0.6 * math.sin(syaw), width=0.06, head_width=0.25,
+                                    head_length=0.2, length_includes_head=True, color=col, zorder=_Z["start"]))
+            legend(Line2D([], [], marker=r"$\rightarrow$", linestyle="none", markersize=10, color="#555555",
+                          label="start pose (chair outline)"))
+        for num, g in enumerate(traj.get("goals") or (), 1):
+            ax.add_patch(Circle(g, 0.22, facecolor=col, edgecolor="white", linewidth=1.0, zorder=_Z["goal"]))
+            ax.text(g[0], g[1], str(num), ha="center", va="center", fontsize=7, fontweight="bold", color="white", zorder=_Z["text"])
+            legend(Line2D([], [], marker="o", linestyle="none", markersize=8, markerfacecolor="#777777", markeredgecolor="white",
+                          label="goal (order)"))
         crashes = traj.get("crashes")
         if crashes is not None and len(crashes):
             cr = np.asarray(crashes, float).reshape(-1, 2)
@@ -323,3 +344,63 @@ def save_world_png(world: World, path: str | Path, **kwargs) -> Path:
     finally:
         fig.clf()
     return Path(path)
+
+
+def _same_scene(a, b) -> bool:
+    """The same world (or arena layout) for a picture: the same object, or equal geometry (a world file
+    that two envs loaded each, the layout two envs of one seed sampled: ``wcrl.evaluate_shared`` builds
+    one env per user)."""
+    from .sim.procedural import ArenaLayout
+
+    if a is b:
+        return True
+    if isinstance(a, ArenaLayout) and isinstance(b, ArenaLayout):
+        return a.boxes == b.boxes and a.cylinders == b.cylinders
+    return isinstance(a, World) and a == b
+
+
+def scene_groups(rows: Iterable[Mapping[str, Any]], world: World | None = None) -> list[tuple]:
+    """``rows`` grouped by the world they ran in: ``(world, arena, rows)`` per distinct ``row["scene"]``
+    (the :class:`~wcrl.sim.world.World` and arena layout of :class:`wcrl.eval.Episode`: the same objects
+    for the episodes of one world, a generated building and an arena layout each its own; equal ones,
+    such as one world file loaded by two envs, are one), in the order of first use. A row without a
+    scene ran in ``world``."""
+    groups: list[tuple] = []
+    for r in rows:
+        w, a = r.get("scene") or (world, None)
+        for gw, ga, members in groups:
+            if _same_scene(gw, w) and _same_scene(ga, a):
+                members.append(r)
+                break
+        else:
+            groups.append((w, a, [r]))
+    return groups
+
+
+def save_trajectories_png(rows: Sequence[Mapping[str, Any]], path: str | Path, label: Callable[[Mapping], str],
+                          title: str | Callable[[World], str], world: World | None = None) -> list[Path]:
+    """Draw each episode of ``rows`` over the world it ran in, one figure per world (:func:`scene_groups`):
+    ``path`` (``trajectories.png``) for the first, ``<stem>_2.png``, ... for further ones. A world file is
+    one world (one figure, as always); with ``world=procedural`` every chair has its own generated
+    building, redrawn every ``regenerate_every`` episodes, and ``world=arena`` re-samples its obstacles
+    every ``respawn_every`` episodes (drawn with them): drawing every episode over one of them would show
+    trajectories through walls and crashes in open space. An episode that drew its own start and goals
+    (``row["route"]``: :attr:`wcrl.eval.Episode.route`) is drawn with them, its world's placeholder
+    scenario without.
+
+    ``rows``: dicts with ``xy``, ``crash_xy``, optional ``scene`` (world, arena; none: ``world``) and
+    ``route``; ``label(row)``: its legend entry; ``title``: a string or ``title(world)``, with several
+    worlds followed by which world of how many it is. No rows: ``world`` alone (None: no figure). Returns
+    the paths written."""
+    path = Path(path)
+    groups = scene_groups(rows, world) or ([(world, None, [])] if world is not None else [])
+    paths = []
+    for k, (w, arena, members) in enumerate(groups, 1):
+        trajs = [{"xy": r["xy"], "label": label(r), "crashes": r["crash_xy"], **(r.get("route") or {})} for r in members]
+        text = title(w) if callable(title) else title
+        if len(groups) > 1:
+            text += f" (world {k} of {len(groups)}: {w.description or w.name})"
+        out = path if k == 1 else path.with_name(f"{path.stem}_{k}{path.suffix}")
+        own = any(r.get("route") for r in members)  # then the world's scenarios are placeholders: not drawn
+        paths.append(save_world_png(w, out, trajectories=trajs, arena=arena, title=text, show_paths=not own))
+    return paths

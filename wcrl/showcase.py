@@ -7,7 +7,8 @@ Sec. 4.2) drives the combined WST scenario (all 11 subgoals) ``episodes`` times 
 ``episodes`` times assisted by the shipped user-compliant SAC model (Ch. 4). Writes, in the run
 directory, ``comparison.md`` / ``comparison.csv`` (success rate, crash rate, step ratio,
 clearance, time, agreeability: see :mod:`wcrl.evaluate_shared`) and ``trajectories.png`` (the
-first episode of each on the map).
+first episode of each on the map; with ``world=procedural`` or ``world=arena`` each over the world it
+ran in, a further world in ``trajectories_2.png``: :func:`wcrl.evaluate_shared.draw_trajectories`).
 """
 from __future__ import annotations
 

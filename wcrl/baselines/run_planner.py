@@ -98,9 +98,9 @@ def run(cfg: DictConfig, out_dir: Path) -> dict:
     env.set_seed(int(cfg.seed))
     base = env.base_env
     world = base.world
-    if world.procedural is not None:
-        raise ValueError(f"world {world.name!r} has procedural obstacles and random goals: the planner baseline "
-                         "runs on the fixed-scenario worlds (wst_train, wst_unseen, real_circuit)")
+    if world.procedural is not None or base.task.worlds is not None or base.task._generated is not None:
+        raise ValueError(f"world {world.name!r} has procedural obstacles or generated buildings and random goals: the "
+                         "planner baseline runs on the fixed-scenario worlds (wst_train, wst_unseen, real_circuit)")
     names = list(p.scenarios) if p.scenarios else [s.name for s in world.scenarios if s.train]
     control_period = base.sim.physics.control_period
     summary, episodes, all_times, plan_ms = [], [], [], []

@@ -15,10 +15,12 @@ episode (the per-step rewards, clearances, crashes, subgoal indices, poses, acti
   (``env.step_and_maybe_reset``); episode ``i`` is the ``i``-th to finish, so the set of episodes is
   fixed by the seed.
 
-Each episode keeps the world it ran in (:attr:`Episode.world`, :attr:`Episode.arena`: the chair's
-``task.world`` and ``sim.arena`` right after its reset): with ``world=procedural`` every chair has its
-own generated building, redrawn every ``regenerate_every`` episodes, and the arena re-samples its
-obstacles every ``respawn_every`` episodes, so a trajectory is drawn over its own episode's world only.
+Each episode keeps the world it ran in (:attr:`Episode.world`, :attr:`Episode.arena`,
+:attr:`Episode.scenario`: the chair's ``task.world``, ``sim.arena`` and ``task.scenario`` right after its
+reset): with ``world=procedural`` every chair has its own generated building, redrawn every
+``regenerate_every`` episodes, and the arena re-samples its obstacles every ``respawn_every`` episodes,
+so a trajectory is drawn over its own episode's world only; both draw each episode's start and goals
+(:attr:`Episode.route`), which their world's placeholder scenario does not show.
 
 :func:`episode_metrics` is the metric set (:data:`METRICS`) of one episode; every evaluator (the
 tables of ``wcrl.evaluate``, ``wcrl.evaluate_shared``, ``wcrl.drive``, the planner job and the
@@ -42,7 +44,7 @@ from tensordict.nn import TensorDictModuleBase
 
 if TYPE_CHECKING:
     from ..sim.procedural import ArenaLayout
-    from ..sim.world import World
+    from ..sim.world import Scenario, World
 
 __all__ = ["DriverPolicy", "Episode", "run_episodes", "episode_metrics", "end_reason", "METRICS", "latency"]
 
@@ -100,7 +102,8 @@ class DriverPolicy(TensorDictModuleBase):
 class Episode:
     """One finished episode: per-step values (dim 0 = step, the env's own shapes and dtypes; the
     values after each step), the pose it started from, its number of subgoals and the world it ran in
-    (the objects themselves, shared by the episodes of one world: compare them with ``is``)."""
+    (the objects themselves, shared by the episodes of one world: compare them with ``is``) with the
+    scenario it ran."""
 
     index: int  # the i-th episode to finish
     env_index: int  # the chair it ran on (0 for an unbatched env)
@@ -112,6 +115,8 @@ class Episode:
     truncated: bool = False
     world: World | None = None  # the chair's World (a generated building: its own object per generation)
     arena: ArenaLayout | None = None  # the arena's obstacles of the episode (world.procedural), else None
+    scenario: Scenario | None = None  # the task's scenario: one of world.scenarios, or the episode's own
+    #   (a generated building and the arena draw a start and goals per episode)
 
     @property
     def steps(self) -> int:
@@ -126,6 +131,18 @@ class Episode:
     def path_xy(self) -> np.ndarray:
         """(x, y) from the start pose on [T + 1, 2]."""
         return np.concatenate([self.start_pose.reshape(1, -1)[:, :2].numpy(), self.xy])
+
+    @property
+    def route(self) -> dict | None:
+        """``{"start": (x, y, yaw), "goals": ((x, y), ...)}``: the start pose and goals of an episode that
+        drew its own (a generated building, the arena: its scenario is none of its world's), what a
+        picture shows instead of the world's placeholder scenario; None for a world file's scenario
+        (drawn with the world) or when not known."""
+        sc, world = self.scenario, self.world
+        if sc is None or world is None or any(sc is s for s in world.scenarios):
+            return None
+        x, y, yaw = (float(v) for v in self.start_pose.reshape(-1)[:3])
+        return {"start": (x, y, yaw), "goals": tuple((float(g[0]), float(g[1])) for g in sc.subgoals)}
 
     @property
     def crash_mask(self) -> torch.Tensor:
@@ -169,8 +186,8 @@ def run_episodes(env, policy, episodes: int, *, max_steps: int | None = None,
 
 
 def _scene(base, i: int = 0) -> tuple:
-    """(world, arena) chair ``i`` is in now: after a reset, those of the episode it starts."""
-    return base.tasks[i].world, base.sims[i].arena
+    """(world, arena, scenario) chair ``i`` is in now: after a reset, those of the episode it starts."""
+    return base.tasks[i].world, base.sims[i].arena, base.tasks[i].scenario
 
 
 def _reset_driver(policy) -> None:
@@ -185,7 +202,7 @@ def _unbatched(env, base, policy, episodes, max_steps, before_episode) -> list[E
             before_episode(ep)
         td = env.reset()
         _reset_driver(policy)
-        start, (world, arena) = td["true_pose"].clone(), _scene(base)
+        start, scene = td["true_pose"].clone(), _scene(base)
         nxt_steps: dict[str, list] = {k: [] for k in NEXT_KEYS}
         root_steps: dict[str, list] = {}
         for i in range(max_steps):
@@ -204,7 +221,7 @@ def _unbatched(env, base, policy, episodes, max_steps, before_episode) -> list[E
                 break
         out.append(Episode(ep, 0, len(base.task.subgoals), start, {k: torch.stack(v) for k, v in nxt_steps.items()},
                            {k: torch.stack(v) for k, v in root_steps.items()},
-                           bool(nxt["terminated"].any()), bool(nxt["truncated"].any()), world, arena))
+                           bool(nxt["terminated"].any()), bool(nxt["truncated"].any()), *scene))
     return out
 
 
@@ -216,7 +233,7 @@ def _batched(env, base, policy, episodes) -> list[Episode]:
     td = env.reset()
     starts = [0] * n  # global step index of each chair's current episode
     start_pose = td["true_pose"].reshape(n, -1).clone()
-    scenes = [_scene(base, i) for i in range(n)]  # (world, arena) of each chair's current episode
+    scenes = [_scene(base, i) for i in range(n)]  # (world, arena, scenario) of each chair's current episode
     t = 0
     while len(out) < episodes:
         td = _apply(policy, td)

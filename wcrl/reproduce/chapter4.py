@@ -478,8 +478,9 @@ def run_cell(variant: str, user: str, checkpoint: str, args, cells: Path) -> dic
                   + ([f"eval.max_steps={max_steps}"] if max_steps else []))
     summary, rows = evaluate_user(cfg, user)
     summary["assist"] = variant
-    out = {"summary": summary, "checkpoint": checkpoint, "settings": wanted, "episodes": [
-        {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()} for r in rows]}
+    out = {"summary": summary, "checkpoint": checkpoint, "settings": wanted, "episodes": [  # the world file's scene
+        {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items() if k not in ("scene", "route")}
+        for r in rows]}
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(out))
     print(f"{variant:22s} {user:8s} SR {summary['success_rate']:.3f} CR {summary['crash_rate']:.3f} "
