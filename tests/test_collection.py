@@ -1,12 +1,14 @@
 """train.device and train.collector (wcrl.collection): device resolution, worker counts and seeds, the exact
-update-to-data credit, the config checks; with worker processes (slow): the workers take the learner's
-weights, a multi-process run, and a resume under async collection that loses and duplicates nothing;
+update-to-data credit, the config checks, when workers fork; with worker processes (slow): the workers take
+the learner's weights, forked and spawned workers collect the same warm-up, a multi-process run, and a
+resume under async collection that loses and duplicates nothing;
 on a GPU (skipped without CUDA): a GPU learner trains, its checkpoints hold CPU tensors and load on the
 CPU, and bench_sac.py --device cuda."""
 from __future__ import annotations
 
 import importlib.util
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -35,7 +37,7 @@ def _script(name: str):
 # ---------------------------------------------------------------------------------------------
 def test_defaults_keep_the_sync_cpu_loop():
     t = compose("train").train
-    assert (t.device, t.collector, t.collector_workers) == ("auto", "sync", None)
+    assert (t.device, t.collector, t.collector_workers, t.collector_start) == ("auto", "sync", None, "auto")
     assert collection.collector_workers("sync", 8, None) == 0
 
 
@@ -82,6 +84,27 @@ def test_worker_seeds():
     assert all(0 <= s < 2 ** 32 for s in seeds)
 
 
+def test_workers_fork_only_where_safe(monkeypatch):
+    """A CPU learner on Linux with no other thread forks; a GPU learner, CUDA in use or a second thread spawn; the
+    global start method is back to what it was after the collector is built."""
+    import multiprocessing
+    import threading
+
+    linux = sys.platform.startswith("linux")
+    assert collection.fork_is_safe(torch.device("cpu")) == (linux and threading.active_count() == 1
+                                                             and not torch.cuda.is_initialized())
+    assert not collection.fork_is_safe(torch.device("cuda"))
+    monkeypatch.setattr(threading, "active_count", lambda: 2)  # e.g. a logger's thread
+    assert not collection.fork_is_safe(torch.device("cpu"))
+    before = multiprocessing.get_start_method(allow_none=True)
+    with collection.start_method(True):
+        assert multiprocessing.get_start_method() == "fork"
+    with collection.start_method(False):
+        assert multiprocessing.get_start_method(allow_none=True) == before
+    assert multiprocessing.get_start_method(allow_none=True) == before
+    assert collection.worker_torch_seed(7) != 7 and collection.worker_torch_seed(7) == collection.worker_torch_seed(7)
+
+
 @pytest.mark.parametrize("utd", [0.25, 0.1475, 0.013, 1.7])
 def test_update_credit_is_exact(utd):
     """After every batch: updates == floor(utd * frames learned), also across a resume (the credit is carried)."""
@@ -103,7 +126,8 @@ def test_config_checks(tiny_cfg):
     for bad, key in (("train.device=gpu", "train.device"), ("train.device=cuda:x", "train.device"),
                      ("train.collector=threads", "train.collector"),
                      ("train.collector=multi train.collector_workers=3", "train.collector_workers"),
-                     ("train.collector_workers=0", "train.collector_workers")):
+                     ("train.collector_workers=0", "train.collector_workers"),
+                     ("train.collector=async train.collector_start=fork", "train.collector_start")):
         with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
             validate("train", tiny_cfg(*bad.split()))
 
@@ -147,6 +171,40 @@ def test_async_workers_take_the_learners_weights():
         env.close()
     assert locs[0] > 0 and locs[1] > 0
     assert locs[3] == 0 and locs[4] == 0, locs  # at most one batch behind
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="workers fork on Linux only")
+def test_forked_and_spawned_workers_collect_the_same_warm_up(monkeypatch):
+    """The worker seeds its env and its torch generator (the random actions) from its seed: a forked worker (the
+    default on the CPU) collects the random warm-up transitions a spawned one does, however the learner's
+    generator was used before."""
+    from wcrl.algos import build_sac
+    from wcrl.train import make_train_env
+
+    # earlier collectors of this test session leave multiprocessing's queue and resource-sharer threads behind
+    monkeypatch.setattr(collection, "fork_is_safe", lambda device: True)
+
+    cfg = compose("train", ["train.num_envs=2", "algo.model.hidden=[32,32]", "world.max_steps=60"])
+    env = make_train_env(cfg, 2, 0)
+    parts = build_sac(cfg.algo, env)
+    batches = {}
+    try:
+        for start in ("auto", "spawn"):
+            torch.rand(100)  # the learner's generator moves on: a forked worker must not inherit its state
+            col = collection.make_collector("async", env=env, make_env=make_train_env, cfg=cfg, policy=parts.policy,
+                                            frames=20, total_frames=-1, init_random=40, device=torch.device("cpu"),
+                                            seed=3, step=0, workers=None, threads=1, start=start)
+            try:
+                assert all(p._start_method == ("fork" if start == "auto" else "spawn") for p in col.procs)
+                it = iter(col)
+                batches[start] = torch.cat([next(it).reshape(-1) for _ in range(2)])  # both within the warm-up
+            finally:
+                col.shutdown()
+    finally:
+        env.close()
+    for key in ("action", "observation", ("next", "observation"), ("next", "reward")):
+        assert torch.equal(batches["auto"][key], batches["spawn"][key]), key
 
 
 @pytest.mark.slow

@@ -47,10 +47,19 @@ collector's own frame counter starts at 0 in every session and always equals ``s
 transitions a worker had collected but not handed over at a checkpoint or a kill are not in the step
 count nor in the buffer, and episodes in flight restart from a reset, as with ``sync``. The workers'
 env generators are not checkpointed (they live in other processes): a resumed run draws its episodes
-from the new seed. Runs with worker processes are not bit-reproducible (the policy lag depends on timing).
+from the new seed. A worker also seeds its torch generator (its random warm-up actions, the policy's
+exploration noise) from its env seed (:func:`worker_torch_seed`), whatever the start method. Runs with
+worker processes are not bit-reproducible (the policy lag depends on timing).
+
+``train.collector_start`` (``async`` / ``multi``): ``auto`` (default) forks the workers from the training
+process where that is safe (:func:`fork_is_safe`: Linux, a CPU learner, CUDA never initialised, no other
+Python thread): a worker then starts with the interpreter and imports of the training process (about
+0.6 s to its first batch on 2 busy cores) instead of a fresh interpreter importing torch, TorchRL and
+wcrl (about 4 s); else, and with ``spawn``, they are spawned (TorchRL's default start method).
 """
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 from typing import Any, Callable
@@ -59,6 +68,7 @@ import numpy as np
 import torch
 
 COLLECTORS = ("sync", "async", "multi")
+START_METHODS = ("auto", "spawn")  # train.collector_start
 SWITCH_INTERVAL = 5e-4  # s, the GIL switch interval of a collector worker
 
 
@@ -120,6 +130,38 @@ def worker_seed(seed: int, step: int, index: int) -> int:
     return int(np.random.SeedSequence([int(seed), int(step), int(index)]).generate_state(1)[0])
 
 
+def worker_torch_seed(env_seed: int) -> int:
+    """Seed of a worker's torch generator: derived from its env seed, a stream apart from the learner's."""
+    return int(np.random.SeedSequence([int(env_seed), 1]).generate_state(1)[0])
+
+
+def fork_is_safe(device: torch.device) -> bool:
+    """Whether collector workers may be forked from this process: Linux, a CPU learner and CUDA never
+    initialised here, and no Python thread but this one (a lock another holds would stay held in the worker:
+    a logger's threads, or the queue threads an earlier collector of this process left, make workers spawn)."""
+    import threading
+
+    return (sys.platform.startswith("linux") and device.type == "cpu" and not torch.cuda.is_initialized()
+            and threading.active_count() == 1)
+
+
+@contextlib.contextmanager
+def start_method(fork: bool):
+    """TorchRL's collectors start their workers with the global start method (``import torchrl`` sets
+    ``spawn``): ``fork`` while this context is open when ``fork``, the previous one after it."""
+    import multiprocessing
+
+    if not fork:
+        yield
+        return
+    previous = multiprocessing.get_start_method(allow_none=True)
+    multiprocessing.set_start_method("fork", force=True)
+    try:
+        yield
+    finally:
+        multiprocessing.set_start_method(previous, force=True)
+
+
 class EnvFactory:
     """A picklable callable that builds a training env in a collector's worker process:
     ``make(cfg, num_envs, seed, worlds=worlds)`` with ``cfg`` carried as a resolved container."""
@@ -137,6 +179,8 @@ class EnvFactory:
 
         register_resolvers()
         torch.set_num_threads(1)
+        # a forked worker would otherwise share the learner's generator state (and every worker the same one)
+        torch.manual_seed(worker_torch_seed(self.seed))
         # the worker's main thread steps PyBullet (which keeps the GIL); TorchRL's weight receiver thread gets it
         # within this interval instead of Python's 5 ms, so the learner's push_weights waits ~1 ms, not ~6
         sys.setswitchinterval(SWITCH_INTERVAL)
@@ -152,13 +196,13 @@ def cpu_weights(module: torch.nn.Module):
 
 def make_collector(mode: str, *, env, make_env: Callable, cfg, policy: torch.nn.Module, frames: int, total_frames: int,
                    init_random: int, device: torch.device, seed: int, step: int, workers: int | None, threads: int,
-                   worlds=None):
+                   worlds=None, start: str = "auto"):
     """The TorchRL collector of ``train.collector`` (see the module docstring).
 
     ``sync``: ``Collector(env, policy, ...)`` exactly as before on the CPU; with a GPU learner the
     collector's devices are set so that it runs its own CPU copy of ``policy``. ``async`` / ``multi``:
-    worker processes build their envs with ``make_env`` (``env`` is not used), ``policy`` is sent as a
-    CPU copy whose weights :func:`push_weights` refreshes."""
+    worker processes (``start``: ``train.collector_start``) build their envs with ``make_env`` (``env`` is
+    not used), ``policy`` is sent as a CPU copy whose weights :func:`push_weights` refreshes."""
     import copy
 
     from torchrl.collectors import AsyncCollector, Collector, MultiAsyncCollector
@@ -174,10 +218,14 @@ def make_collector(mode: str, *, env, make_env: Callable, cfg, policy: torch.nn.
     common = dict(frames_per_batch=frames // n, total_frames=-1, init_random_frames=init, env_device="cpu",
                   policy_device="cpu", storing_device="cpu", num_threads=threads, num_sub_threads=1,
                   auto_register_policy_transforms=False)
-    if mode == "async":
-        return AsyncCollector(EnvFactory(make_env, cfg, num_envs, worker_seed(seed, step, 0), worlds), cpu_policy, **common)
-    fns = [EnvFactory(make_env, cfg, num_envs // n, worker_seed(seed, step, i), worlds) for i in range(n)]
-    return MultiAsyncCollector(fns, cpu_policy, **common)
+    if start not in START_METHODS:
+        raise ValueError(f"train.collector_start must be one of {list(START_METHODS)}, got {start!r}")
+    with start_method(start == "auto" and fork_is_safe(device)):  # forked: well under a second to start
+        if mode == "async":
+            return AsyncCollector(EnvFactory(make_env, cfg, num_envs, worker_seed(seed, step, 0), worlds), cpu_policy,
+                                  **common)
+        fns = [EnvFactory(make_env, cfg, num_envs // n, worker_seed(seed, step, i), worlds) for i in range(n)]
+        return MultiAsyncCollector(fns, cpu_policy, **common)
 
 
 def push_weights(collector, mode: str, policy: torch.nn.Module) -> None:

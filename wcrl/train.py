@@ -395,7 +395,8 @@ class Trainer:
         collector = make_collector(mode, env=self.env, make_env=make_train_env, cfg=self.cfg, policy=self.parts.policy,
                                    frames=frames, total_frames=remaining + frames, init_random=init_random,
                                    device=self.device, seed=int(self.cfg.seed), step=self.step,
-                                   workers=t.get("collector_workers"), threads=int(t.torch_threads), worlds=self.worlds)
+                                   workers=t.get("collector_workers"), threads=int(t.torch_threads), worlds=self.worlds,
+                                   start=str(t.get("collector_start") or "auto"))
         self.collector = collector
         credit = UpdateCredit(float(t.utd_ratio), self.update_credit) if mode != "sync" else None
         try:

@@ -203,10 +203,11 @@ def train_group(cfg) -> None:
                                           (dev.startswith("cuda:") and dev[5:].isdigit()))):
             raise ConfigError(t + "device", "must be auto, cpu, cuda or cuda:N", dev)
     if OmegaConf.select(cfg, t + "collector", default=None) is not None:
-        from .collection import COLLECTORS
+        from .collection import COLLECTORS, START_METHODS
 
         mode = choice(cfg, t + "collector", COLLECTORS)
         workers = integer(cfg, t + "collector_workers", 1, 4096, optional=True)
+        choice(cfg, t + "collector_start", START_METHODS, optional=True)
         n_envs = int(_get(cfg, t + "num_envs"))
         if mode == "multi" and workers and n_envs % workers:
             raise ConfigError(t + "collector_workers", f"must divide train.num_envs={n_envs} (each worker steps "

@@ -33,6 +33,8 @@ collector: sync          # sync: env steps and updates alternate in this process
                          # process steps the batched env while the learner updates | multi: collector_workers processes,
                          # num_envs / workers chairs each; async / multi keep utd_ratio exactly (policy <= 1 round stale)
 collector_workers: null  # multi: worker processes (null: the cores less one, a divisor of num_envs)
+collector_start: auto    # async / multi workers: auto (forked on Linux with a CPU learner: ~0.6 s to start, not
+                         # ~4 s; else spawned) | spawn (always a fresh interpreter; wcrl/collection.py)
 matmul_precision: highest  # torch.set_float32_matmul_precision: highest (fp32) | high | medium (bf16 matmuls on
                            # AMX / AVX-512 BF16 CPUs: ~1.4 x updates/s in scripts/bench/bench_sac.py; not the default)
 fused_optimizer: true   # one fused Adam kernel per parameter group (scripts/bench/bench_sac.py: ~+8 % updates/s)
