@@ -161,7 +161,13 @@ class World:
         for sc in self.scenarios:
             if sc.name == name_or_index:
                 return sc
-        raise KeyError(f"world {self.name!r} has no scenario {name_or_index!r}; has {[s.name for s in self.scenarios]}")
+        from .segments import SEGMENT_NAME, segment_scenario  # <scenario>_from<k>: wcrl/sim/segments.py
+
+        m = SEGMENT_NAME.match(str(name_or_index))
+        if m and any(sc.name == m["base"] for sc in self.scenarios):
+            return segment_scenario(self.scenario(m["base"]), int(m["k"]), self.goal_radius)
+        raise KeyError(f"world {self.name!r} has no scenario {name_or_index!r}; has {[s.name for s in self.scenarios]} "
+                       "(and <scenario>_from<k>: the scenario from its subgoal k on)")
 
 
 # ----------------------------------------------------------------------------------------------
