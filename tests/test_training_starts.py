@@ -1,11 +1,10 @@
 """Sec. 3.5.1 training starts on the track are ones the scripted driver recovers from (wcrl.reproduce.training_starts)."""
 from __future__ import annotations
 
-import math
-
 import pytest
 
 from wcrl.drivers import PathFollower
+from wcrl.geometry import polyline_length
 from wcrl.sim.world import Pose2D
 
 
@@ -47,7 +46,6 @@ def test_a_start_beside_the_lift_door_axis_is_not_recovered(track):
     sc2 = task.world.scenario("sc2")
     pose = Pose2D(12.8, 2.95 + 0.3, 0.0)
     assert sim.pose_is_free(pose)
-    path = list(sc2.path)
-    i = path.index([12.6, 2.95]) if [12.6, 2.95] in path else [tuple(p) for p in path].index((12.6, 2.95))
-    s = sum(math.dist(a, b) for a, b in zip(path[:i], path[1:i + 1])) + 0.2
+    path = [tuple(p) for p in sc2.path]
+    s = polyline_length(path[:path.index((12.6, 2.95)) + 1]) + 0.2
     assert drive_from(sim, task, sc2, 3, pose, s, 1200) != "recovered"

@@ -119,14 +119,6 @@ def write_tables(summary: list[dict], episodes: list[dict], out: Path, extra: di
     (out / "eval_summary.json").write_text(json.dumps({"summary": summary, "latency": extra}, indent=2))
 
 
-def scene_groups(rows: list[dict]) -> list[tuple]:
-    """``rows`` grouped by the world they ran in, ``(world, arena, rows)`` per world, in the order of first
-    use (:func:`wcrl.render.scene_groups`)."""
-    from .render import scene_groups as groups
-
-    return groups(rows)
-
-
 def draw_trajectories(rows: list[dict], out_dir: Path, policy_name: str, world=None) -> list[Path]:
     """Draw each episode of ``rows`` over the world it ran in, one figure per world
     (:func:`wcrl.render.save_trajectories_png`): ``trajectories.png`` for the first, ``trajectories_2.png``,

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 import re
 
-from ..geometry import point_along
+from ..geometry import point_along, polyline_length
 
 __all__ = ["SEGMENT_NAME", "segment_scenario", "subgoal_vertices"]
 
@@ -43,7 +43,7 @@ def segment_scenario(scenario, k: int, goal_radius: float):
     if len(path) < 2:
         raise KeyError(f"{scenario.name}_from{k}: {scenario.name!r} has no reference path to start the segment on")
     i = subgoal_vertices(path, scenario.subgoals)[k - 2]  # the vertex of subgoal k-1
-    arc = sum(math.dist(a, b) for a, b in zip(path[:i], path[1:i + 1]))
+    arc = polyline_length(path[:i + 1])
     s = max(0.0, arc - goal_radius)  # back along the path until the subgoal is goal_radius away (chord <= arc)
     while s > 0.0 and math.dist(point_along(path, s)[:2], path[i]) < goal_radius:
         s = max(0.0, s - 0.005)
