@@ -190,10 +190,15 @@ class WheelchairEnv(EnvBase):
         a = np.clip(a, -1.0, 1.0)  # documented: out-of-range actions are clipped
         rows = []
         for i, (sim, task) in enumerate(zip(self.sims, self.tasks)):
-            reading = sim.step(a[i])
-            res = task.step(reading)
+            reward = 0.0
+            for _ in range(task.cfg.action_repeat):  # task.action_repeat: one decision holds the action
+                reading = sim.step(a[i])
+                res = task.step(reading)
+                reward += res.reward
+                if res.terminated or res.truncated or res.goal_reached:
+                    break
             self._last[i] = (reading, res.goal, res.goal_reached, res.subgoal_index, res.crash)
-            rows.append(self._last[i] + (res.reward, res.terminated, res.truncated))
+            rows.append(self._last[i] + (reward, res.terminated, res.truncated))
         return self._output(rows)
 
     def _set_seed(self, seed: int | None) -> None:
@@ -211,6 +216,17 @@ class WheelchairEnv(EnvBase):
         """Evaluation scenario for the next resets (with ``task.reset_mode='eval'``)."""
         for task in self.tasks:
             task.set_scenario(name)
+
+    @property
+    def decision_period(self) -> float:
+        """Seconds one env step lasts: ``physics.control_period`` x ``task.action_repeat`` (a step that ends
+        at a terminal period or a reached subgoal is shorter)."""
+        return float(self.sim.physics.control_period) * int(self.tasks[0].cfg.action_repeat)
+
+    @property
+    def max_decisions(self) -> int:
+        """The task's ``max_steps`` (control periods) in env steps."""
+        return -(-int(self.task.max_steps) // int(self.tasks[0].cfg.action_repeat))
 
     @property
     def world(self) -> World:

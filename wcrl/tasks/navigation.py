@@ -94,6 +94,9 @@ class TaskConfig:
     arena_clearance: float = 0.9  # m: start and goals this far from arena obstacles
     eval_start_jitter: float = 0.0  # m: eval resets move the scenario start by up to this (x and y)
     eval_yaw_jitter_deg: float = 0.0  # eval resets turn the start by up to this
+    action_repeat: int = 1  # control periods one decision lasts: the env holds the action, sums the rewards and
+                            # stops early at a terminal step or a reached subgoal (1: the thesis's 20 Hz; an
+                            # experiment outside the defaults, docs/decisions.md "Decision period")
 
     @classmethod
     def from_mapping(cls, cfg):
@@ -106,6 +109,8 @@ class TaskConfig:
             raise ValueError(f"unknown pose_source {out.pose_source!r}; expected 'odometry' or 'ground_truth'")
         if out.stuck_steps < 1:
             raise ValueError("stuck_steps must be >= 1")
+        if int(out.action_repeat) != out.action_repeat or out.action_repeat < 1:
+            raise ValueError(f"task.action_repeat must be an integer >= 1, got {out.action_repeat!r}")
         return out
 
 
