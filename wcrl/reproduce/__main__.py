@@ -13,6 +13,7 @@
     python -m wcrl.reproduce select --run outputs/train/<run> [--episodes 10]  # the checkpoint to ship (wst_train only)
     python -m wcrl.reproduce risk_scale [--steps 3000]                       # the Eq. 4.10-4.11 risk per world, unassisted
     python -m wcrl.reproduce training_starts [--starts 20]                   # Sec. 3.5.1 starts the scripted driver recovers from
+    python -m wcrl.reproduce curves --runs outputs/train/a outputs/train/b [--x seconds]  # in-training eval curves side by side
 
 Outputs (``--out`` changes the folder): ``docs/results/table3_4.md``, ``table3_5.md``, ``hall.md``
 (with the evaluation folders ``table3_4/``, ``table3_5/``, ``hall/``), ``docs/results/ch4/``
@@ -100,12 +101,14 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--assist", default="uc_sac_laggy_wst,uc_sac_laggy_dr")
     p.add_argument("--out", default=str(RESULTS / "ch5"))
 
+    from .curves import add_parser as _add_curves
     from .risk_scale import add_parser as _add_risk_scale
     from .select import add_parser as _add_select
     from .training_starts import add_parser as _add_training_starts
     _add_select(sub)
     _add_risk_scale(sub)
     _add_training_starts(sub)
+    _add_curves(sub)
     p = sub.add_parser("study", help="Sec. 4.6.3 / 5.5 study tables from recorded runs (wcrl.study: --runs DIR ...)",
                        add_help=False)
     p.add_argument("rest", nargs=argparse.REMAINDER)
@@ -197,6 +200,9 @@ def main(argv: list[str] | None = None):
     if args.table == "training_starts":
         from .training_starts import run_training_starts
         return run_training_starts(args)
+    if args.table == "curves":
+        from .curves import run_curves
+        return run_curves(args)
     return {a[0]: main(a) for a in all_argvs(args)}
 
 
