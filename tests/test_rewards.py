@@ -192,16 +192,3 @@ def _three_subgoal_world():
                       {"name": "b", "start": {"x": -2.0, "y": 0.0, "yaw_deg": 0}, "subgoals": [[2.0, 0.0]]}],
     })
 
-
-
-def test_signed_progress_charges_moving_away():
-    """reward.progress=signed: r_d = -Delta d both ways, so a there-and-back loop earns nothing (one_sided: +Delta)."""
-    signed = RewardConfig(progress="signed")
-    assert distance_reward(0.02, None, signed) == pytest.approx(-0.02)
-    assert distance_reward(-0.03, None, signed) == pytest.approx(0.03)
-    assert distance_reward(0.02, 0.05, signed) == signed.alpha  # the not-moving branch is unchanged
-    loop = [-0.03, -0.03, 0.03, 0.03]
-    assert sum(distance_reward(d, None, signed) for d in loop) == pytest.approx(0.0)
-    assert sum(distance_reward(d, None, CFG) for d in loop) == pytest.approx(0.06)
-    with pytest.raises(ValueError, match="progress"):
-        RewardConfig.from_mapping({"progress": "both"})

@@ -21,7 +21,6 @@ action_repeat: 1              # control periods per decision (held action, summe
 reward:
   mode: autonomous
   l_d: 5.0
-  progress: one_sided            # r_d (Eq. 3.19): one_sided as printed | signed (moving away costs -Delta d; experiment)
   l_s: 0.25                    # danger-zone weight (not given in the thesis): 1.0 made a perfect Sc.2 score -551,
   l_g: 1.0                     #   below a crash at its start; 0.25 with alpha -0.05 gives Sc.1 +510 / Sc.2 +188
   alpha: -0.05                 #   (thesis Table 3.5: 503.4 / 297.9); docs/decisions.md "Reward constants"

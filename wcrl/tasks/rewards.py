@@ -30,9 +30,6 @@ class RewardConfig:
     mode: str = "autonomous"  # autonomous (Eq. 3.18) | shared_control (Eq. 4.13)
     # --- Eq. 3.18-3.21, Table 3.1
     l_d: float = 5.0
-    progress: str = "one_sided"  # r_d of Eq. 3.19: one_sided (as printed: moving away earns 0) | signed (-Delta d
-                                 # both ways: potential-based, a detour costs what it later earns back; an
-                                 # experiment outside the defaults, docs/decisions.md "Progress reward")
     l_s: float = 0.25  # danger-zone weight (not in the thesis; docs/decisions.md "Reward constants")
     l_g: float = 1.0
     alpha: float = -0.05  # not-moving penalty of Eq. 3.19 (Table 3.1 prints -0.25; docs/decisions.md)
@@ -59,18 +56,15 @@ class RewardConfig:
             raise ValueError(f"unknown reward mode {out.mode!r}; expected 'autonomous' or 'shared_control'")
         if out.d_min_window < 1:
             raise ValueError("reward.d_min_window must be >= 1")
-        if out.progress not in ("one_sided", "signed"):
-            raise ValueError(f"unknown reward.progress {out.progress!r}; expected 'one_sided' or 'signed'")
         return out
 
 
 def distance_reward(delta_d: float, window_progress: float | None, cfg: RewardConfig) -> float:
     """r_d of Eq. 3.19. ``delta_d`` = d_t - d_{t-1}; ``window_progress`` = d_t - d_{t-W} (or None
-    while fewer than W steps have passed). ``cfg.progress='signed'``: moving away earns ``-delta_d`` < 0
-    too (a potential-based shaping term, Ng et al. 1999: a loop earns nothing) instead of 0."""
+    while fewer than W steps have passed)."""
     if window_progress is not None and abs(window_progress) < cfg.d_min:
         return cfg.alpha
-    if delta_d < 0 or cfg.progress == "signed":
+    if delta_d < 0:
         return -delta_d
     return 0.0
 
