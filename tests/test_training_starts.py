@@ -49,3 +49,22 @@ def test_a_start_beside_the_lift_door_axis_is_not_recovered(track):
     path = [tuple(p) for p in sc2.path]
     s = polyline_length(path[:path.index((12.6, 2.95)) + 1]) + 0.2
     assert drive_from(sim, task, sc2, 3, pose, s, 1200) != "recovered"
+
+
+def test_policy_from_its_training_starts_counts_every_episode(tiny_checkpoint, tmp_path):
+    """training_starts --checkpoint: a policy from training resets, grouped by scenario and start subgoal;
+    every episode is counted once as reached, crash or other, and the same seed gives the same table."""
+    import argparse
+
+    from wcrl.reproduce.training_starts import measure_policy, run_training_starts
+
+    res = measure_policy(str(tiny_checkpoint), "wst_train", episodes=6, seed=1, max_steps=40, num_envs=2)
+    rows = [r for by_k in res.values() for r in by_k.values()]
+    assert set(res) <= {"sc1", "sc2"} and sum(r["n"] for r in rows) == 6
+    assert all(r["reached"] + r["crash"] + r["other"] == r["n"] for r in rows)
+    assert all(1 <= k <= 6 for by_k in res.values() for k in by_k)
+    args = argparse.Namespace(checkpoint=str(tiny_checkpoint), world="wst_train", episodes=6, seed=1, max_steps=40,
+                              stochastic=False, num_envs=2, out=str(tmp_path))
+    assert run_training_starts(args) == res
+    text = (tmp_path / "policy_starts.md").read_text()
+    assert "| scenario | start subgoal | episodes | reached [95 % CI] | crash | other |" in text and "All: " in text

@@ -17,6 +17,16 @@ interval, the failed starts' poses) and ``training_starts.json``.
 
 The follower is a privileged driver (ground-truth pose); a start it recovers from is feasible, one it
 fails may still be feasible for a better driver, so the recovered share is a lower bound.
+
+    python -m wcrl.reproduce training_starts --checkpoint <ckpt> [--episodes 220] [--stochastic]
+
+With ``--checkpoint`` the policy drives instead, in its own training distribution: ``--episodes``
+training resets of ``--world`` (``task.reset_mode=train``: a random scenario, subgoal and start, as
+Sec. 3.5.1 draws them, with the checkpoint's stored config, decision period included), deterministic
+actions unless ``--stochastic`` (what training explores with). Per scenario and start subgoal: the share
+of episodes that reach that first subgoal, and how the others ended (crash; stuck or ``--max-steps``).
+Whether a policy has learnt a segment from the starts it trains on, before asking whether it
+chains the segments: writes ``<out>/policy_starts.md`` / ``.json``.
 """
 from __future__ import annotations
 
@@ -28,7 +38,8 @@ from pathlib import Path
 from .common import RESULTS
 from .stats import rate_ci
 
-__all__ = ["drive_from", "measure", "training_starts_table", "run_training_starts", "add_parser"]
+__all__ = ["drive_from", "measure", "training_starts_table", "measure_policy", "policy_starts_table",
+           "run_training_starts", "add_parser"]
 
 
 def drive_from(sim, task, scenario, k: int, pose, s: float, max_steps: int, action_repeat: int = 1) -> str:
@@ -84,6 +95,58 @@ def measure(world: str = "wst_train", starts: int = 20, seed: int = 0, max_steps
         env.close()
 
 
+def measure_policy(checkpoint: str, world: str = "wst_train", episodes: int = 220, seed: int = 0,
+                   max_steps: int = 1200, stochastic: bool = False, num_envs: int = 4) -> dict:
+    """{scenario: {subgoal (1-based): {n, reached, crash, other}}}: ``checkpoint``'s policy from
+    ``episodes`` training resets of ``world``; ``reached`` = the episode reached its first subgoal."""
+    from torchrl.envs.utils import ExplorationType
+
+    from wcrl.config import compose
+    from wcrl.eval import load_policy, run_episodes
+
+    wcfg = compose("config", [f"world={world}"]).world
+    env, policy, _ = load_policy(checkpoint, wcfg, {"reset_mode": "train", "max_steps": int(max_steps)},
+                                 num_envs=int(num_envs), seed=int(seed))
+    try:
+        env.set_seed(int(seed))
+        etype = ExplorationType.RANDOM if stochastic else ExplorationType.DETERMINISTIC
+        eps = run_episodes(env, policy, int(episodes), exploration=etype)
+    finally:
+        env.close()
+    out: dict = {}
+    for ep in eps:
+        idx = ep.next["subgoal_index"].reshape(-1)
+        first = int(idx[0])  # after the first step: the start subgoal (1 m or more away, not reached in one step)
+        row = out.setdefault(ep.scenario.name, {}).setdefault(first + 1, {"n": 0, "reached": 0, "crash": 0, "other": 0})
+        row["n"] += 1
+        if int(idx[-1]) > first:
+            row["reached"] += 1
+        elif bool(ep.next["crash"].any()):
+            row["crash"] += 1
+        else:
+            row["other"] += 1
+    return {name: dict(sorted(rows.items())) for name, rows in sorted(out.items())}
+
+
+def policy_starts_table(results: dict, checkpoint: str, world: str, episodes: int, seed: int, max_steps: int,
+                        stochastic: bool) -> str:
+    flag = " --stochastic" if stochastic else ""
+    lines = [f"`{checkpoint}` from its own training starts on `{world}` (`python -m wcrl.reproduce training_starts "
+             f"--checkpoint {checkpoint} --world {world} --episodes {episodes} --seed {seed} --max-steps {max_steps}{flag}`): "
+             f"training resets (Sec. 3.5.1), {'stochastic' if stochastic else 'deterministic'} actions; an episode counts "
+             "as reached when it reaches its first subgoal; other = stuck or out of steps.", "",
+             "| scenario | start subgoal | episodes | reached [95 % CI] | crash | other |", "|---|---|---|---|---|---|"]
+    total = n = 0
+    for name, rows in results.items():
+        for k, r in rows.items():
+            total += r["reached"]
+            n += r["n"]
+            lines.append(f"| {name} | {k} | {r['n']} | {r['reached']}/{r['n']} {rate_ci(r['reached'], r['n'])} | "
+                         f"{r['crash']} | {r['other']} |")
+    lines += ["", f"All: {total}/{n} reached, {rate_ci(total, n)}.", ""]
+    return "\n".join(lines)
+
+
 def training_starts_table(results: dict, world: str, starts: int, seed: int, max_steps: int,
                           action_repeat: int = 1) -> str:
     flag = f" --action-repeat {action_repeat}" if action_repeat > 1 else ""
@@ -107,6 +170,22 @@ def training_starts_table(results: dict, world: str, starts: int, seed: int, max
 
 
 def run_training_starts(args: argparse.Namespace) -> dict:
+    if getattr(args, "checkpoint", None):
+        if args.episodes < 1 or args.max_steps < 1:
+            raise SystemExit("error: --episodes and --max-steps must be >= 1")
+        results = measure_policy(args.checkpoint, args.world, args.episodes, args.seed, args.max_steps,
+                                 args.stochastic, args.num_envs)
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        text = policy_starts_table(results, args.checkpoint, args.world, args.episodes, args.seed, args.max_steps,
+                                   args.stochastic)
+        (out / "policy_starts.md").write_text(text)
+        (out / "policy_starts.json").write_text(json.dumps({"checkpoint": args.checkpoint, "world": args.world,
+                                                            "episodes": args.episodes, "seed": args.seed,
+                                                            "max_steps": args.max_steps, "stochastic": args.stochastic,
+                                                            "results": results}, indent=1))
+        print(text)
+        return results
     if args.starts < 1 or args.max_steps < 1 or args.action_repeat < 1:
         raise SystemExit("error: --starts, --max-steps and --action-repeat must be >= 1")
     results = measure(args.world, args.starts, args.seed, args.max_steps, args.action_repeat)
@@ -130,4 +209,9 @@ def add_parser(sub) -> None:
     p.add_argument("--max-steps", type=int, default=1200, help="steps per start before it counts as a timeout (default 1200 = 60 s)")
     p.add_argument("--action-repeat", type=int, default=1,
                    help="control periods per decision, as task.action_repeat (default 1 = 20 Hz); >1 writes training_starts_repeat<k>.md")
+    p.add_argument("--checkpoint", default=None,
+                   help="drive this policy from its own training resets instead of the scripted follower (policy_starts.md)")
+    p.add_argument("--episodes", type=int, default=220, help="with --checkpoint: training-reset episodes (default 220)")
+    p.add_argument("--stochastic", action="store_true", help="with --checkpoint: sampled actions (default deterministic)")
+    p.add_argument("--num-envs", type=int, default=4, help="with --checkpoint: chairs stepped together (default 4)")
     p.add_argument("--out", default=str(RESULTS), help="where training_starts.md and .json go (default docs/results)")
