@@ -110,7 +110,7 @@ def test_stuck_ends_the_episode_with_its_penalty():
 
 @pytest.mark.parametrize("world, at, turn", [
     ("wst_train", (14.9, 2.95), (-10, 184)),   # Sc.2's lift: the 180-degree turn on the door's axis
-    ("wst_train", (8.85, 4.3), (0, 90)),       # Sc.2's vestibule turn, on the task 7 door's axis
+    ("wst_train", (8.8, 3.78), (0, 90)),       # Sc.2's vestibule turn, on the task 7 door's axis
     ("wst_train", (6.75, 17.9), (90, 270)),    # Sc.1's bay
 ])
 def test_track_turns_in_place_fit_with_a_10cm_margin(world, at, turn):
@@ -122,6 +122,20 @@ def test_track_turns_in_place_fit_with_a_10cm_margin(world, at, turn):
     try:
         heads = list(np.arange(turn[0], turn[1], 8.0)) + [turn[1]]
         assert turn_window(sim, [at[0]], [at[1]], heads, crash_range=0.05, margin=0.10).all()
+    finally:
+        sim.close()
+
+
+def test_the_vestibule_turn_fits_on_a_spot_not_a_point():
+    """Sc.2's 90-degree turn behind the task 7 door fits with 0.10 m to spare wherever the chair stops
+    within 0.3 m along the door's axis and +-0.06 m across it (1.4 m deep, the vestibule fit it at one
+    point only: docs/decisions.md "A vestibule the chair can turn in")."""
+    from wcrl.sim.turn_window import turn_window
+
+    sim = WheelchairSim(load_world("wst_train"))
+    try:
+        heads = list(np.arange(0, 90, 8.0)) + [90]
+        assert turn_window(sim, [8.5, 8.65, 8.8], [3.79, 3.85, 3.91], heads, crash_range=0.05, margin=0.10).all()
     finally:
         sim.close()
 

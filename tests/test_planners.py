@@ -90,8 +90,8 @@ def test_wst_train_reference_paths_free_and_walls_occupied(wst, wst_grid):
         b = wall_box(wall)
         assert bool(wst_grid.is_occupied([b.center[0]], [b.center[1]])[0]), wall
     # the 90 cm door is open, its jambs are solid; the ramp corridor is free across its width
-    assert not bool(wst_grid.is_occupied([7.55], [4.3])[0])
-    assert bool(wst_grid.is_occupied([7.55], [3.83])[0]) and bool(wst_grid.is_occupied([7.55], [4.77])[0])
+    assert not bool(wst_grid.is_occupied([7.55], [3.85])[0])
+    assert bool(wst_grid.is_occupied([7.55], [3.38])[0]) and bool(wst_grid.is_occupied([7.55], [4.32])[0])
     assert not wst_grid.is_occupied(np.linspace(6.08, 7.42, 20), np.full(20, 9.0)).any()
 
 

@@ -4,7 +4,8 @@
 #   Sc.1 (green): 90-degree turn in a 1.5 m corridor, ramp approach (1.4 m), up 5 %, down 10 %,
 #                 turn in place in the bay at the bottom, up 10 %, down 5 %.
 #   Sc.2 (red):   90 cm door in corridor B's east wall, 90-degree turn in place in the vestibule behind it
-#                 (2.25 x 1.4 m, room for the 0.86 m sweep of the front corners) into a 1 m corridor;
+#                 (2.25 x 1.8 m: the turn fits with 0.10 m to spare on a 0.64 x 0.28 m spot of axle positions,
+#                 docs/decisions.md "A vestibule the chair can turn in"; 1.4 m deep it fit on one point) into a 1 m corridor;
 #                 U-turn round the end of a 0.5 m wall block (turning area 2.8 x 1.8 m beyond it) into
 #                 a second 1 m corridor, which runs down the vestibule's east wall; wide turn out of it
 #                 into the open area; a 2.2 x 2.2 m lift through a 90 cm door, entered straight on the
@@ -29,12 +30,12 @@ walls:
   - [[-0.05, 1.55], [5.95, 1.55], [5.95, 6.0], [6.0, 6.0], [6.0, 16.5],  # corridor A north, B west, ramp west
      [5.7, 16.5], [5.7, 19.05], [7.8, 19.05], [7.8, 16.5], [7.5, 16.5], # turning bay
      [7.5, 6.1], [7.55, 6.1]]                                            # ramp east
-  - [[7.55, 3.6], [9.9, 3.6], [9.9, 0.25], [16.05, 0.25], [16.05, 5.0],  # vestibule south, open area
+  - [[7.55, 3.1], [9.9, 3.1], [9.9, 0.25], [16.05, 0.25], [16.05, 5.0],  # vestibule south, open area
      [11.0, 5.0], [11.0, 6.1], [11.2, 6.1], [11.2, 8.3], [8.3, 8.3],     # corridor 2 east, turning area
      [8.3, 5.0], [7.55, 5.0]]                                            # corridor 1 west, vestibule north
-  - [[9.9, 3.6], [9.9, 6.4], [9.4, 6.4], [9.4, 5.25], [9.9, 5.25]]       # vestibule east / corridor 2 west, block between the corridors
+  - [[9.9, 3.1], [9.9, 6.4], [9.4, 6.4], [9.4, 5.25], [9.9, 5.25]]       # vestibule east / corridor 2 west, block between the corridors
 doors:
-  - {from: [7.55, 3.3], to: [7.55, 6.1], width: 0.9, at: 1.0}            # task 7 door (corridor B -> vestibule), centre (7.55, 4.3)
+  - {from: [7.55, 3.3], to: [7.55, 6.1], width: 0.9, at: 0.55}           # task 7 door (corridor B -> vestibule), centre (7.55, 3.85)
 ramps:
   - {from: [6.75, 6.0], to: [6.75, 12.0], width: 1.4, z_from: 0.0, z_to: 0.3, incline: 0.05}
   - {from: [6.75, 13.5], to: [6.75, 16.5], width: 1.4, z_from: 0.3, z_to: 0.0, incline: -0.1}
@@ -58,7 +59,7 @@ scenarios:
     subgoals: [[6.75, 3.0], [6.75, 5.4], [6.75, 12.6], [6.75, 17.9], [6.75, 12.9], [6.75, 5.7]]
     path: [[1.0, 0.75], [5.5, 0.75], [6.4, 1.0], [6.75, 1.7], [6.75, 3.0], [6.75, 5.4], [6.75, 12.6],
            [6.75, 17.9], [6.75, 12.9], [6.75, 5.7]]
-  # Sc.2 path: straight east through the door (7.55, 4.3) to the turn in place at (8.85, 4.24);
+  # Sc.2 path: straight east through the door (7.55, 3.85) to the turn in place at (8.8, 3.78);
   # north up corridor 1 (x 8.85); U-turn on a 0.8 m arc round the block end; south down corridor 2
   # (x 10.45) to 0.6 m past its east wall's end, then a 1 m radius turn east; onto the lift door's axis
   # (y 2.95) 1.2 m before the door, straight in through its centre (13.8, 2.95) to the lift's centre
@@ -66,15 +67,15 @@ scenarios:
   # direction), out through the door centre, turn in place at (11.6, 3.46) and straight south under the desk.
   - name: sc2
     tasks: [7, 8, 9, 10, 11]
-    start: {x: 6.55, y: 4.3, yaw_deg: 0}
+    start: {x: 6.55, y: 3.85, yaw_deg: 0}
     subgoals: [[8.85, 5.2], [10.45, 5.8], [11.45, 3.4], [14.9, 2.95], [11.6, 1.2]]
-    path: [[6.55, 4.3], [7.55, 4.3], [8.55, 4.3], [8.85, 4.24], [8.85, 5.2], [8.85, 6.7],
+    path: [[6.55, 3.85], [7.55, 3.85], [8.5, 3.85], [8.8, 3.78], [8.85, 5.2], [8.85, 6.7],
            [8.88, 6.91], [8.96, 7.1], [9.08, 7.27], [9.25, 7.39], [9.44, 7.47], [9.65, 7.5], [9.86, 7.47],
            [10.05, 7.39], [10.22, 7.27], [10.34, 7.1], [10.42, 6.91], [10.45, 6.7], [10.45, 5.8],
            [10.45, 4.4], [10.48, 4.14], [10.58, 3.9], [10.74, 3.69], [10.95, 3.53], [11.19, 3.43],
            [11.45, 3.4], [12.6, 2.95], [13.8, 2.95], [14.9, 2.95], [14.88, 3.03], [13.8, 2.95],
            [12.81, 3.07], [11.6, 3.46], [11.6, 1.2]]
-  # combined: sc1's path, then down corridor B to the turn in place at (6.5, 4.19) (the chair stops
+  # combined: sc1's path, then down corridor B to the turn in place at (6.5, 3.74) (the chair stops
   # on the door's centre line, 1 m before the door), then sc2's path from the door on.
   - name: combined
     train: false
@@ -83,8 +84,8 @@ scenarios:
     subgoals: [[6.75, 3.0], [6.75, 5.4], [6.75, 12.6], [6.75, 17.9], [6.75, 12.9], [6.75, 5.7],
                [8.85, 5.2], [10.45, 5.8], [11.45, 3.4], [14.9, 2.95], [11.6, 1.2]]
     path: [[1.0, 0.75], [5.5, 0.75], [6.4, 1.0], [6.75, 1.7], [6.75, 3.0], [6.75, 5.4], [6.75, 12.6],
-           [6.75, 17.9], [6.75, 12.9], [6.75, 5.7], [6.7, 5.35], [6.58, 4.85], [6.5, 4.19], [6.7, 4.3],
-           [7.55, 4.3], [8.55, 4.3], [8.85, 4.24], [8.85, 5.2], [8.85, 6.7],
+           [6.75, 17.9], [6.75, 12.9], [6.75, 5.7], [6.7, 5.35], [6.58, 4.85], [6.5, 3.74], [6.7, 3.85],
+           [7.55, 3.85], [8.5, 3.85], [8.8, 3.78], [8.85, 5.2], [8.85, 6.7],
            [8.88, 6.91], [8.96, 7.1], [9.08, 7.27], [9.25, 7.39], [9.44, 7.47], [9.65, 7.5], [9.86, 7.47],
            [10.05, 7.39], [10.22, 7.27], [10.34, 7.1], [10.42, 6.91], [10.45, 6.7], [10.45, 5.8],
            [10.45, 4.4], [10.48, 4.14], [10.58, 3.9], [10.74, 3.69], [10.95, 3.53], [11.19, 3.43],
