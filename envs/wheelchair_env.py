@@ -100,6 +100,7 @@ class WheelchairEnv(EnvBase):
         self.sims = [WheelchairSim(world, robot, sensors, physics, randomization, seed=0) for _ in range(self.num_envs)]
         self.tasks = [NavigationTask(sim, dataclasses.replace(task), reward, worlds) for sim in self.sims]
         self.sim, self.task = self.sims[0], self.tasks[0]
+        self.action_repeat = int(task.action_repeat)  # control periods per env step (task.action_repeat)
         self.range_keys = list(sensors)
         self._last: list[tuple] = [None] * self.num_envs
         self._make_specs()
@@ -191,7 +192,7 @@ class WheelchairEnv(EnvBase):
         rows = []
         for i, (sim, task) in enumerate(zip(self.sims, self.tasks)):
             reward = 0.0
-            for _ in range(task.cfg.action_repeat):  # task.action_repeat: one decision holds the action
+            for _ in range(self.action_repeat):  # task.action_repeat: one decision holds the action
                 reading = sim.step(a[i])
                 res = task.step(reading)
                 reward += res.reward
@@ -221,12 +222,12 @@ class WheelchairEnv(EnvBase):
     def decision_period(self) -> float:
         """Seconds one env step lasts: ``physics.control_period`` x ``task.action_repeat`` (a step that ends
         at a terminal period or a reached subgoal is shorter)."""
-        return float(self.sim.physics.control_period) * int(self.tasks[0].cfg.action_repeat)
+        return float(self.sim.physics.control_period) * self.action_repeat
 
     @property
     def max_decisions(self) -> int:
         """The task's ``max_steps`` (control periods) in env steps."""
-        return -(-int(self.task.max_steps) // int(self.tasks[0].cfg.action_repeat))
+        return -(-int(self.task.max_steps) // self.action_repeat)
 
     @property
     def world(self) -> World:

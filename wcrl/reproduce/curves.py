@@ -74,10 +74,6 @@ def decision_period(run: str | Path) -> float:
     return period * repeat
 
 
-def _label(run: Path) -> str:
-    return run.name
-
-
 def curves_table(curves: dict[str, dict[str, np.ndarray]], command: str) -> str:
     lines = [f"In-training evaluation curves (`{command}`): a few deterministic episodes per evaluation, to compare "
              "runs, not a table's figures.", "",
@@ -122,14 +118,14 @@ def plot_curves(curves: dict[str, dict[str, np.ndarray]], keys, path: Path, xlab
 def run_curves(args: argparse.Namespace) -> dict:
     runs = [Path(r) for r in args.runs]
     keys = list(args.keys) if args.keys else list(DEFAULT_KEYS)
-    curves = {_label(r): read_curves(r, keys) for r in runs}
+    curves = {r.name: read_curves(r, keys) for r in runs}
     if len(set(curves)) != len(runs):
         raise SystemExit("error: two runs share a folder name; give runs with distinct names")
     if args.x == "seconds":
-        scale = {_label(r): decision_period(r) / 3600.0 for r in runs}
+        scale = {r.name: decision_period(r) / 3600.0 for r in runs}
         xlabel = "simulated driving time (h)"
     else:
-        scale = {_label(r): 1.0 for r in runs}
+        scale = {r.name: 1.0 for r in runs}
         xlabel = "env steps (decisions)"
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
