@@ -179,3 +179,17 @@ def test_a_generator_without_valid_layouts_keeps_the_chair_in_its_world():
         assert task.world.name == "wst_train"
     finally:
         sim.close()
+
+
+def test_open_halls_reach_past_the_sonar_range():
+    """``open_hall_p``: a building's 2 x 2-cell open hall holds free space farther than the sonars'
+    3 m from every obstacle (the chair sees nothing in range, as in the empty hall; the grid's clearance
+    map stops counting at 3 m); without it no generated building does (a whole-cell hall is 4.3 m across)."""
+    def widest(p, seed):
+        cfg = GeneratorConfig.from_mapping({"open_hall_p": p})
+        return float(generate_world(cfg, np.random.default_rng(seed)).grid.clearance.max())
+
+    assert all(widest(1.0, seed) >= 3.0 - 1e-6 for seed in range(3))
+    assert all(widest(0.0, seed) < 2.5 for seed in range(3))
+    with pytest.raises(ValueError, match="open_hall_p"):
+        GeneratorConfig.from_mapping({"open_hall_p": -0.1})

@@ -14,6 +14,8 @@ generator:
   door_width: [0.9, 1.2]    # doorways in end walls (corridor into a room, room to room) and side walls (side rooms)
   room_p: 0.45
   hall_p: 0.3               # of the rooms: whole-cell open halls (two neighbouring halls may join into one)
+  open_hall_p: 0.5          # a building gets one open hall of 2 x 2 cells (~9 x 9 m, pillars only): open space past the sonars' 3 m
+  open_hall_pillars: [0, 1] # per cell of the open hall
   loop_p: 0.15
   stub_p: 0.25              # dead-end stubs
   ramp_p: 0.35              # up-platform-down ramps on straight corridor stretches

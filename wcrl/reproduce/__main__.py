@@ -14,6 +14,7 @@
     python -m wcrl.reproduce risk_scale [--steps 3000]                       # the Eq. 4.10-4.11 risk per world, unassisted
     python -m wcrl.reproduce training_starts [--starts 20]                   # Sec. 3.5.1 starts the scripted driver recovers from
     python -m wcrl.reproduce curves --runs outputs/train/a outputs/train/b [--x seconds]  # in-training eval curves side by side
+    python -m wcrl.reproduce coverage [--worlds procedural wst_train] [--set k=v]  # training starts that see open space
 
 Outputs (``--out`` changes the folder): ``docs/results/table3_4.md``, ``table3_5.md``, ``hall.md``
 (with the evaluation folders ``table3_4/``, ``table3_5/``, ``hall/``), ``docs/results/ch4/``
@@ -101,6 +102,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--assist", default="uc_sac_laggy_wst,uc_sac_laggy_dr")
     p.add_argument("--out", default=str(RESULTS / "ch5"))
 
+    from .coverage import add_parser as _add_coverage
     from .curves import add_parser as _add_curves
     from .risk_scale import add_parser as _add_risk_scale
     from .select import add_parser as _add_select
@@ -109,6 +111,7 @@ def parser() -> argparse.ArgumentParser:
     _add_risk_scale(sub)
     _add_training_starts(sub)
     _add_curves(sub)
+    _add_coverage(sub)
     p = sub.add_parser("study", help="Sec. 4.6.3 / 5.5 study tables from recorded runs (wcrl.study: --runs DIR ...)",
                        add_help=False)
     p.add_argument("rest", nargs=argparse.REMAINDER)
@@ -203,6 +206,9 @@ def main(argv: list[str] | None = None):
     if args.table == "curves":
         from .curves import run_curves
         return run_curves(args)
+    if args.table == "coverage":
+        from .coverage import run_coverage
+        return run_coverage(args)
     return {a[0]: main(a) for a in all_argvs(args)}
 
 

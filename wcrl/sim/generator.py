@@ -66,6 +66,9 @@ class GeneratorConfig:
     door_width: tuple[float, float] = (0.9, 1.2)
     room_p: float = 0.45
     hall_p: float = 0.3  # of the rooms: a whole-cell open hall
+    open_hall_p: float = 0.5  # a building gets one open hall of 2 x 2 cells (about 9 x 9 m, pillars only): open
+                              # space beyond the sonars' 3 m range, which no other part of the generator makes
+    open_hall_pillars: tuple[int, int] = (0, 1)  # per cell of the open hall
     loop_p: float = 0.15  # extra edges beyond the spanning tree
     stub_p: float = 0.25  # a junction gets a dead-end stub toward an unjoined neighbour
     ramp_p: float = 0.35  # a straight corridor stretch between two junctions gets a ramp
@@ -103,9 +106,9 @@ class GeneratorConfig:
             raise ValueError("world.generator needs at least 2 macro cells (rows x cols)")
         for name in ("corridor_width", "door_width", "incline", "goal_distance"):
             setattr(out, name, _pair(getattr(out, name), name))
-        for name in ("tables", "beds", "pillars"):
+        for name in ("tables", "beds", "pillars", "open_hall_pillars"):
             setattr(out, name, tuple(int(v) for v in _pair(getattr(out, name), name)))
-        for name in ("room_p", "hall_p", "loop_p", "stub_p", "ramp_p", "side_room_p", "mirror_p"):
+        for name in ("room_p", "hall_p", "open_hall_p", "loop_p", "stub_p", "ramp_p", "side_room_p", "mirror_p"):
             p = float(getattr(out, name))
             if not 0.0 <= p <= 1.0:
                 raise ValueError(f"world.generator.{name} must be a probability in [0, 1], got {p!r}")
@@ -143,6 +146,7 @@ class _Cell:
     rect: tuple[float, float, float, float] = (0, 0, 0, 0)  # free area x0, y0, x1, y1 (rooms; junction square)
     width: float = 1.5  # junction square side
     doors: list = field(default_factory=list)  # (x, y) doorway centres
+    open: bool = False  # a cell of the building's open hall (``open_hall_p``): furnished with pillars only
 
 
 class _Raster:
@@ -241,9 +245,12 @@ def _furnish(cell: _Cell, cfg: GeneratorConfig, rng) -> tuple[list[Box], list[Cy
     footprint discs (x, y, radius) for the overlap test."""
     x0, y0, x1, y1 = cell.rect
     boxes, cylinders, discs = [], [], []
-    wanted = (["table"] * int(rng.integers(cfg.tables[0], cfg.tables[1] + 1))
-              + ["bed"] * int(rng.integers(cfg.beds[0], cfg.beds[1] + 1))
-              + ["pillar"] * int(rng.integers(cfg.pillars[0], cfg.pillars[1] + 1)))
+    if cell.open:
+        wanted = ["pillar"] * int(rng.integers(cfg.open_hall_pillars[0], cfg.open_hall_pillars[1] + 1))
+    else:
+        wanted = (["table"] * int(rng.integers(cfg.tables[0], cfg.tables[1] + 1))
+                  + ["bed"] * int(rng.integers(cfg.beds[0], cfg.beds[1] + 1))
+                  + ["pillar"] * int(rng.integers(cfg.pillars[0], cfg.pillars[1] + 1)))
     for kind in wanted:
         for _ in range(30):
             yaw = float(rng.choice([0.0, math.pi / 2]))
@@ -288,12 +295,20 @@ def _layout(cfg: GeneratorConfig, rng) -> tuple[World, list[tuple[float, float]]
     W, H = cols * S, rows * S
     ras = _Raster(W, H, cfg.resolution)
     edges = _spanning_edges(rows, cols, cfg.loop_p, rng)
+    open_block = set()
+    if cfg.open_hall_p > 0 and rows >= 2 and cols >= 2 and rng.random() < cfg.open_hall_p:  # one open hall of 2 x 2 cells
+        r0, c0 = int(rng.integers(rows - 1)), int(rng.integers(cols - 1))
+        open_block = {(r0 + i, c0 + j) for i in (0, 1) for j in (0, 1)}
     cells = {}
     for r in range(rows):
         for c in range(cols):
             cell = _Cell(r, c)
             cx, cy = (c + 0.5) * S, (r + 0.5) * S
-            if rng.random() < cfg.room_p:
+            if (r, c) in open_block:
+                cell.kind, cell.open, m = "hall", True, 0.35
+                cell.rect = (c * S + m, r * S + m, (c + 1) * S - m, (r + 1) * S - m)
+                ras.carve(*cell.rect)
+            elif rng.random() < cfg.room_p:
                 if rng.random() < cfg.hall_p:
                     cell.kind, m = "hall", 0.35
                     cell.rect = (c * S + m, r * S + m, (c + 1) * S - m, (r + 1) * S - m)
@@ -306,6 +321,9 @@ def _layout(cfg: GeneratorConfig, rng) -> tuple[World, list[tuple[float, float]]
             else:
                 cell.width = 0.0  # set by its corridors below
             cells[(r, c)] = cell
+    if open_block:  # no walls between its four cells
+        r0, c0 = min(open_block)
+        ras.carve(c0 * S + 0.35, r0 * S + 0.35, (c0 + 2) * S - 0.35, (r0 + 2) * S - 0.35)
     # corridor widths per edge (between two junctions, or from a junction to a room's door)
     width_of = {e: float(rng.uniform(*cfg.corridor_width)) for e in sorted(edges, key=sorted)}
     for (r, c), cell in cells.items():
