@@ -61,10 +61,34 @@ def test_policy_from_its_training_starts_counts_every_episode(tiny_checkpoint, t
     res = measure_policy(str(tiny_checkpoint), "wst_train", episodes=6, seed=1, max_steps=40, num_envs=2)
     rows = [r for by_k in res.values() for r in by_k.values()]
     assert set(res) <= {"sc1", "sc2"} and sum(r["n"] for r in rows) == 6
-    assert all(r["reached"] + r["crash"] + r["other"] == r["n"] for r in rows)
+    assert all(r["reached"] + r["crash"] + r["stuck"] + r["timeout"] == r["n"] for r in rows)
     assert all(1 <= k <= 6 for by_k in res.values() for k in by_k)
     args = argparse.Namespace(checkpoint=str(tiny_checkpoint), world="wst_train", episodes=6, seed=1, max_steps=40,
                               stochastic=False, num_envs=2, out=str(tmp_path))
     assert run_training_starts(args) == res
     text = (tmp_path / "policy_starts.md").read_text()
-    assert "| scenario | start subgoal | episodes | reached [95 % CI] | crash | other |" in text and "All: " in text
+    assert "| scenario | start subgoal | episodes | reached [95 % CI] | crash | stuck | timeout |" in text and "All: " in text
+
+
+def _episode(subgoals, crash=False, terminated=False, steps=5, tilt_deg=0.0):
+    import math
+
+    import torch
+
+    from wcrl.eval import Episode
+
+    imu = torch.zeros(steps, 3)
+    imu[-1, 1] = math.radians(tilt_deg)
+    nxt = {"subgoal_index": torch.tensor(subgoals).reshape(-1, 1), "crash": torch.tensor([False] * (steps - 1) + [crash]),
+           "imu": imu, "reward": torch.zeros(steps)}
+    return Episode(0, 0, 5, torch.zeros(3), nxt, terminated=terminated, truncated=not terminated)
+
+
+def test_episode_outcome_tells_stuck_from_timeout_and_crash():
+    from wcrl.reproduce.training_starts import episode_outcome
+
+    assert episode_outcome(_episode([2, 2, 2, 3, 3]), 40) == "reached"
+    assert episode_outcome(_episode([2] * 5, crash=True, terminated=True), 40) == "crash"
+    assert episode_outcome(_episode([2] * 5, terminated=True, tilt_deg=35.0), 40) == "crash"  # overturned
+    assert episode_outcome(_episode([2] * 5, terminated=True), 40) == "stuck"  # the stall rule
+    assert episode_outcome(_episode([2] * 5), 5) == "timeout"  # truncated at the step limit, still moving

@@ -24,7 +24,8 @@ With ``--checkpoint`` the policy drives instead, in its own training distributio
 training resets of ``--world`` (``task.reset_mode=train``: a random scenario, subgoal and start, as
 Sec. 3.5.1 draws them, with the checkpoint's stored config, decision period included), deterministic
 actions unless ``--stochastic`` (what training explores with). Per scenario and start subgoal: the share
-of episodes that reach that first subgoal, and how the others ended (crash; stuck or ``--max-steps``).
+of episodes that reach that first subgoal, and how the others ended (crash, stuck, or still moving at
+``--max-steps``: :func:`episode_outcome`).
 Whether a policy has learnt a segment from the starts it trains on, before asking whether it
 chains the segments: writes ``<out>/policy_starts.md`` / ``.json``.
 """
@@ -38,7 +39,7 @@ from pathlib import Path
 from .common import RESULTS
 from .stats import rate_ci
 
-__all__ = ["drive_from", "measure", "training_starts_table", "measure_policy", "policy_starts_table",
+__all__ = ["drive_from", "measure", "training_starts_table", "measure_policy", "episode_outcome", "policy_starts_table",
            "run_training_starts", "add_parser"]
 
 
@@ -115,17 +116,31 @@ def measure_policy(checkpoint: str, world: str = "wst_train", episodes: int = 22
         env.close()
     out: dict = {}
     for ep in eps:
-        idx = ep.next["subgoal_index"].reshape(-1)
-        first = int(idx[0])  # after the first step: the start subgoal (1 m or more away, not reached in one step)
-        row = out.setdefault(ep.scenario.name, {}).setdefault(first + 1, {"n": 0, "reached": 0, "crash": 0, "other": 0})
+        first = int(ep.next["subgoal_index"].reshape(-1)[0])  # after the first step: the start subgoal (1 m or more
+        #   away, not reached in one step)
+        row = out.setdefault(ep.scenario.name, {}).setdefault(first + 1, {"n": 0, **{k: 0 for k in OUTCOMES}})
         row["n"] += 1
-        if int(idx[-1]) > first:
-            row["reached"] += 1
-        elif bool(ep.next["crash"].any()):
-            row["crash"] += 1
-        else:
-            row["other"] += 1
+        row[episode_outcome(ep, int(max_steps))] += 1
     return {name: dict(sorted(rows.items())) for name, rows in sorted(out.items())}
+
+
+OUTCOMES = ("reached", "crash", "stuck", "timeout")
+
+
+def episode_outcome(ep, max_steps: int) -> str:
+    """How a training-start episode ended, one of :data:`OUTCOMES`: ``reached`` its first subgoal, else
+    :func:`wcrl.eval.end_reason`'s reason with crash and overturn as ``crash``, ``stuck`` (the stall rule
+    ended it) and ``max_steps`` as ``timeout`` (still moving at the step limit)."""
+    import math
+
+    from wcrl.eval import end_reason
+
+    idx = ep.next["subgoal_index"].reshape(-1)
+    if int(idx[-1]) > int(idx[0]):
+        return "reached"
+    tilt = math.degrees(float(ep.next["imu"].reshape(ep.steps, -1)[-1, :2].abs().max()))
+    reason = end_reason(bool(ep.next["crash"].any()), ep.terminated, 0, ep.n_goals, ep.steps, max_steps, tilt)
+    return {"crash": "crash", "overturn": "crash", "stuck": "stuck"}.get(reason, "timeout")
 
 
 def policy_starts_table(results: dict, checkpoint: str, world: str, episodes: int, seed: int, max_steps: int,
@@ -134,15 +149,17 @@ def policy_starts_table(results: dict, checkpoint: str, world: str, episodes: in
     lines = [f"`{checkpoint}` from its own training starts on `{world}` (`python -m wcrl.reproduce training_starts "
              f"--checkpoint {checkpoint} --world {world} --episodes {episodes} --seed {seed} --max-steps {max_steps}{flag}`): "
              f"training resets (Sec. 3.5.1), {'stochastic' if stochastic else 'deterministic'} actions; an episode counts "
-             "as reached when it reaches its first subgoal; other = stuck or out of steps.", "",
-             "| scenario | start subgoal | episodes | reached [95 % CI] | crash | other |", "|---|---|---|---|---|---|"]
+             "as reached when it reaches its first subgoal; stuck = ended by the stall rule (no motion for "
+             "`task.stuck_steps`), timeout = still moving at the step limit.", "",
+             "| scenario | start subgoal | episodes | reached [95 % CI] | crash | stuck | timeout |",
+             "|---|---|---|---|---|---|---|"]
     total = n = 0
     for name, rows in results.items():
         for k, r in rows.items():
             total += r["reached"]
             n += r["n"]
             lines.append(f"| {name} | {k} | {r['n']} | {r['reached']}/{r['n']} {rate_ci(r['reached'], r['n'])} | "
-                         f"{r['crash']} | {r['other']} |")
+                         f"{r['crash']} | {r['stuck']} | {r['timeout']} |")
     lines += ["", f"All: {total}/{n} reached, {rate_ci(total, n)}.", ""]
     return "\n".join(lines)
 
