@@ -67,7 +67,10 @@ def test_policy_from_its_training_starts_counts_every_episode(tiny_checkpoint, t
                               stochastic=False, num_envs=2, out=str(tmp_path))
     assert run_training_starts(args) == res
     text = (tmp_path / "policy_starts.md").read_text()
-    assert "| scenario | start subgoal | episodes | reached [95 % CI] | crash | stuck | timeout |" in text and "All: " in text
+    assert "| scenario | start subgoal | episodes | reached [95 % CI] | crash | stuck | timeout | closest m |" in text
+    assert "All: " in text
+    assert all((r["closest"] is None) == (r["reached"] == r["n"]) for r in rows)
+    assert all(r["closest"] is None or r["crash"] or r["closest"] >= 0.5 for r in rows)  # never inside the goal radius
 
 
 def _episode(subgoals, crash=False, terminated=False, steps=5, tilt_deg=0.0):

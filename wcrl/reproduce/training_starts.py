@@ -36,6 +36,8 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
+
 from .common import RESULTS
 from .stats import rate_ci
 
@@ -98,8 +100,9 @@ def measure(world: str = "wst_train", starts: int = 20, seed: int = 0, max_steps
 
 def measure_policy(checkpoint: str, world: str = "wst_train", episodes: int = 220, seed: int = 0,
                    max_steps: int = 1200, stochastic: bool = False, num_envs: int = 4) -> dict:
-    """{scenario: {subgoal (1-based): {n, reached, crash, other}}}: ``checkpoint``'s policy from
-    ``episodes`` training resets of ``world``; ``reached`` = the episode reached its first subgoal."""
+    """{scenario: {subgoal (1-based): {n, reached, crash, stuck, timeout, closest}}}: ``checkpoint``'s policy
+    from ``episodes`` training resets of ``world``; ``reached`` = the episode reached its first subgoal;
+    ``closest``: over the episodes that did not, the median of their closest approach to it (m), or None."""
     from torchrl.envs.utils import ExplorationType
 
     from wcrl.config import compose
@@ -118,9 +121,17 @@ def measure_policy(checkpoint: str, world: str = "wst_train", episodes: int = 22
     for ep in eps:
         first = int(ep.next["subgoal_index"].reshape(-1)[0])  # after the first step: the start subgoal (1 m or more
         #   away, not reached in one step)
-        row = out.setdefault(ep.scenario.name, {}).setdefault(first + 1, {"n": 0, **{k: 0 for k in OUTCOMES}})
+        row = out.setdefault(ep.scenario.name, {}).setdefault(first + 1, {"n": 0, **{k: 0 for k in OUTCOMES}, "missed": []})
         row["n"] += 1
-        row[episode_outcome(ep, int(max_steps))] += 1
+        outcome = episode_outcome(ep, int(max_steps))
+        row[outcome] += 1
+        if outcome != "reached":
+            gx, gy = ep.scenario.subgoals[first]
+            row["missed"].append(float(np.hypot(ep.xy[:, 0] - gx, ep.xy[:, 1] - gy).min()))
+    for rows in out.values():
+        for row in rows.values():
+            missed = row.pop("missed")
+            row["closest"] = round(float(np.median(missed)), 2) if missed else None
     return {name: dict(sorted(rows.items())) for name, rows in sorted(out.items())}
 
 
@@ -150,16 +161,17 @@ def policy_starts_table(results: dict, checkpoint: str, world: str, episodes: in
              f"--checkpoint {checkpoint} --world {world} --episodes {episodes} --seed {seed} --max-steps {max_steps}{flag}`): "
              f"training resets (Sec. 3.5.1), {'stochastic' if stochastic else 'deterministic'} actions; an episode counts "
              "as reached when it reaches its first subgoal; stuck = ended by the stall rule (no motion for "
-             "`task.stuck_steps`), timeout = still moving at the step limit.", "",
-             "| scenario | start subgoal | episodes | reached [95 % CI] | crash | stuck | timeout |",
-             "|---|---|---|---|---|---|---|"]
+             "`task.stuck_steps`), timeout = still moving at the step limit; closest = the median over the episodes "
+             "that did not reach it of their closest approach to it (the world's goal radius counts as reached).", "",
+             "| scenario | start subgoal | episodes | reached [95 % CI] | crash | stuck | timeout | closest m |",
+             "|---|---|---|---|---|---|---|---|"]
     total = n = 0
     for name, rows in results.items():
         for k, r in rows.items():
             total += r["reached"]
             n += r["n"]
             lines.append(f"| {name} | {k} | {r['n']} | {r['reached']}/{r['n']} {rate_ci(r['reached'], r['n'])} | "
-                         f"{r['crash']} | {r['stuck']} | {r['timeout']} |")
+                         f"{r['crash']} | {r['stuck']} | {r['timeout']} | {'-' if r['closest'] is None else r['closest']} |")
     lines += ["", f"All: {total}/{n} reached, {rate_ci(total, n)}.", ""]
     return "\n".join(lines)
 
