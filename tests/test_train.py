@@ -470,3 +470,21 @@ def test_keep_every_and_best_metric(tmp_path, capsys, tiny_cfg):
             Trainer(tiny_cfg("train.resume=null", *bad.split()), tmp_path / "bad")
     with pytest.raises(ValueError, match="train.keep_every must be a positive"):
         Trainer(tiny_cfg("train.resume=null", "train.keep_every=-5"), tmp_path / "bad2")
+
+
+def test_resume_drops_log_rows_logged_after_the_checkpoint(tmp_path):
+    """A kill between an evaluation and its checkpoint left that evaluation's rows in the CSV logs; the
+    resumed run logs it again. ``trim_csv_logs`` (called on resume) keeps the rows up to the resumed step."""
+    from wcrl.train import trim_csv_logs
+
+    ev = tmp_path / "logs" / "sac_seed0" / "scalars" / "eval"
+    (ev / "procedural").mkdir(parents=True)
+    (ev / "success_sc1.csv").write_text("25000,1.0\n50000,0.0\n75000,0.5\n")
+    (ev / "procedural" / "success.csv").write_text("25000,0.0\n50000,0.25\n")
+    untouched = ev / "crash.csv"
+    untouched.write_text("25000,0.0\n")
+    assert trim_csv_logs(tmp_path / "logs", 50000) == 1
+    assert (ev / "success_sc1.csv").read_text() == "25000,1.0\n50000,0.0\n"
+    assert (ev / "procedural" / "success.csv").read_text() == "25000,0.0\n50000,0.25\n"
+    assert trim_csv_logs(tmp_path / "logs", 25000) == 2 and untouched.read_text() == "25000,0.0\n"
+    assert not list(ev.rglob("*.tmp"))

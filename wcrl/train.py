@@ -133,6 +133,24 @@ def world_eval_config(cfg: DictConfig, world: str) -> DictConfig:
     return out
 
 
+def trim_csv_logs(log_dir: Path, step: int) -> int:
+    """Drop the rows after env step ``step`` from the CSV logger's scalar files under ``log_dir``
+    (``<exp>/scalars/**/<name>.csv``, rows ``step,value``), each file rewritten atomically; returns the
+    rows dropped. A run resumed from its ``last.pt`` at ``step`` then logs every later step once: a kill
+    between an evaluation and its checkpoint used to leave that evaluation in the files twice."""
+    dropped = 0
+    for f in sorted(Path(log_dir).glob("*/scalars/**/*.csv")):
+        lines = f.read_text().splitlines(keepends=True)
+        kept = [ln for ln in lines if not ln.strip() or not ln.split(",", 1)[0].strip().isdigit()
+                or int(ln.split(",", 1)[0]) <= step]
+        if len(kept) != len(lines):
+            dropped += len(lines) - len(kept)
+            tmp = f.with_name(f.name + ".tmp")
+            tmp.write_text("".join(kept))
+            tmp.replace(f)
+    return dropped
+
+
 def make_logger(cfg: DictConfig, log_dir: Path):
     """The TorchRL logger of ``cfg.logger`` (csv, wandb offline, tensorboard) writing under ``log_dir``."""
     import inspect
@@ -233,6 +251,8 @@ class Trainer:
         self.history: dict[str, list] = {"train": [], "eval": []}
         self.ckpt_dir = self.run_dir / "checkpoints"
         self._maybe_resume()
+        if self.step:  # resumed: rows a killed run logged after its last checkpoint would be logged again
+            trim_csv_logs(self.run_dir / "logs", self.step)
         self.logger = make_logger(cfg, self.run_dir / "logs")
 
     # ------------------------------------------------------------------ checkpoints
