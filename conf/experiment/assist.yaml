@@ -21,3 +21,8 @@ train:
 hydra:
   run:
     dir: outputs/train/assist_${algo.name}_${oc.select:user.name,user}/${now:%Y-%m-%d_%H-%M-%S}_seed${seed}
+world:
+  generator:
+    open_hall_p: 0.0   # no 2 x 2-cell open halls (docs/decisions.md "Open space past the sonars' range"): the
+                       # WST-trained user circles where every sonar reads 3 m, so it never reaches a door there
+                       # (docs/results/ch4/risk_scale.md); the Chapter 3 generalist ignores this key
