@@ -293,8 +293,11 @@ def test_config_builds_fast_loss():
 
 
 def test_bench_script_drives_the_trainers_own_update():
-    """scripts/bench/bench_sac.py times ``wcrl.train.Trainer._update`` on a stand-in trainer: it must carry every
-    attribute the update reads (a new Trainer attribute that the bench lacks fails here, not in a bench run)."""
+    """scripts/bench/bench_sac.py times ``wcrl.algos.gradient_step``, the function ``Trainer._update`` calls, and
+    imports neither the simulator nor Hydra's training entry point (so it runs where PyBullet is not installed)."""
+    import subprocess
+    import sys
+
     import importlib.util
     from pathlib import Path
 
@@ -308,3 +311,9 @@ def test_bench_script_drives_the_trainers_own_update():
     run(2)
     after = list(loss.actor_network_params.values(True, True))
     assert any(not torch.equal(a, b) for a, b in zip(after, before))
+    probe = ("import sys, importlib.util; spec = importlib.util.spec_from_file_location('b', sys.argv[1]); "
+             "m = importlib.util.module_from_spec(spec); spec.loader.exec_module(m); "
+             "from wcrl.losses.fast_sac import FastSACLoss; m.make_wcrl(FastSACLoss, 512, 0)[0](1); "
+             "print(sorted(k for k in ('pybullet', 'wcrl.sim', 'wcrl.train', 'hydra') if k in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", probe, spec.origin], capture_output=True, text=True, check=True).stdout
+    assert out.strip().splitlines()[-1] == "[]"

@@ -53,6 +53,31 @@ def param_groups(loss: LossModule) -> dict[str, list[nn.Parameter]]:
     return groups
 
 
+def is_loss_key(key: str) -> bool:
+    """Loss entries to add up: TorchRL names them ``loss_*`` (SAC) or ``loss`` (DQN)."""
+    return key == "loss" or key.startswith("loss_")
+
+
+def gradient_step(loss: LossModule, optimizers: dict, target_updater, batch, grad_clip: float | None = None) -> dict:
+    """One update of ``wcrl.train``: the summed losses of ``batch`` backpropagated, each parameter group's
+    gradient norm clipped to ``grad_clip`` (when set), every optimizer stepped, then the target networks
+    (``target_updater.step()``). Returns the loss entries (and alpha, entropy, kl) as detached tensors, read
+    only when logged: on a GPU a float per update would wait for each one. ``scripts/bench/bench_sac.py``
+    times this same function, without the simulator."""
+    losses = loss(batch)
+    total = sum(v for k, v in losses.items() if is_loss_key(k))
+    for o in optimizers.values():
+        o.zero_grad(set_to_none=True)
+    total.backward()
+    if grad_clip:
+        for group in param_groups(loss).values():
+            torch.nn.utils.clip_grad_norm_(group, float(grad_clip))
+    for o in optimizers.values():
+        o.step()
+    target_updater.step()
+    return {k: v.detach() for k, v in losses.items() if is_loss_key(k) or k in ("alpha", "entropy", "kl")}
+
+
 def build_sac(algo: DictConfig, env) -> AlgoParts:
     """SAC with automatic temperature (Table 3.3 defaults in conf/algo/sac.yaml), or user-compliant SAC
     (conf/algo/uc_sac.yaml: the same networks, ``wcrl.losses.UserCompliantSACLoss``).

@@ -35,7 +35,7 @@ from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, ReplayBuffer
 from torchrl.envs.utils import ExplorationType, set_exploration_type  # noqa: F401
 
-from .algos import AlgoParts, param_groups
+from .algos import AlgoParts, gradient_step, param_groups
 from .checkpoint import (FORMAT as CHECKPOINT_FORMAT, CheckpointError, clean_temp_files, load_buffer, load_checkpoint,
                          load_module_state, remove_stale_buffers, rng_state, save_buffer, save_checkpoint, set_rng_state)
 from .config import CONFIG_PATH, register_resolvers
@@ -170,11 +170,6 @@ def make_logger(cfg: DictConfig, log_dir: Path):
 # torch.set_float32_matmul_precision: highest = fp32 matmuls (PyTorch's default); medium lets the CPU
 # (oneDNN on AMX / AVX-512 BF16) or GPU multiply in bf16 with fp32 accumulation (scripts/bench/bench_sac.py)
 MATMUL_PRECISIONS = ("highest", "high", "medium")
-
-
-def _is_loss(key: str) -> bool:
-    """Loss entries to add up: TorchRL names them ``loss_*`` (SAC) or ``loss`` (DQN)."""
-    return key == "loss" or key.startswith("loss_")
 
 
 class Trainer:
@@ -365,22 +360,11 @@ class Trainer:
         print(f"resumed from {path} at step {self.step} ({self.updates} updates, buffer {len(self.buffer)})")
 
     # ------------------------------------------------------------------ training
-    def _update(self) -> dict[str, float]:
-        batch = self.buffer.sample()
-        losses = self.loss(batch)
-        total = sum(v for k, v in losses.items() if _is_loss(k))
-        for o in self.optimizers.values():
-            o.zero_grad(set_to_none=True)
-        total.backward()
-        if self.cfg.train.grad_clip:
-            for group in param_groups(self.loss).values():
-                torch.nn.utils.clip_grad_norm_(group, float(self.cfg.train.grad_clip))
-        for o in self.optimizers.values():
-            o.step()
-        self.parts.target_updater.step()
+    def _update(self) -> dict[str, torch.Tensor]:
+        out = gradient_step(self.loss, self.optimizers, self.parts.target_updater, self.buffer.sample(),
+                            self.cfg.train.grad_clip)
         self.updates += 1
-        # detached tensors, read (float) only when logged: on a GPU a float per update would wait for each one
-        return {k: v.detach() for k, v in losses.items() if _is_loss(k) or k in ("alpha", "entropy", "kl")}
+        return out
 
     def _eval_policy(self):
         """The evaluation policy, on the CPU with the simulator: the learner's own on a CPU run, else a CPU

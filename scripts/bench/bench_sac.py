@@ -8,8 +8,8 @@ target update. The transitions also carry the user prior (``user_prior_loc``, ``
 the ``risk`` at s and s' (what the shared-control env writes); each wcrl variant's buffer keeps what its
 loss reads (``loss.in_keys``, as ``wcrl.train`` does). Timed:
 
-  (a) wcrl + TorchRL SACLoss: the training step of ``wcrl.train`` itself (``Trainer._update``:
-      TorchRL ReplayBuffer sample, loss, sum of loss_*, one backward, one Adam per parameter group
+  (a) wcrl + TorchRL SACLoss: the training step of ``wcrl.train`` itself (``wcrl.algos.gradient_step`` on a
+      TorchRL ReplayBuffer sample: loss, sum of loss_*, one backward, one Adam per parameter group
       of ``wcrl.algos.param_groups`` (fused, ``train.fused_optimizer=true``), the target updater of
       ``wcrl.algos.build_sac`` (``wcrl.losses.FusedSoftUpdate``: TorchRL's SoftUpdate, one fused lerp)),
       with TorchRL's ``SACLoss`` (conf/algo/sac_torchrl.yaml);
@@ -45,7 +45,6 @@ import statistics
 import time
 import warnings
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import torch
@@ -61,16 +60,15 @@ def make_wcrl(loss_cls, buffer_size: int, seed: int, fused_adam: bool = True, fu
               device: str | torch.device = "cpu", **loss_kwargs):
     """Loss, optimizers, target updater and filled buffer exactly as wcrl.algos / wcrl.train set them up
     (by default; ``fused_adam`` / ``fused_update`` False for the ablation); returns ``run(n)`` doing n
-    ``wcrl.train.Trainer._update``, and the loss. ``device``: as ``train.device`` does it (networks built
+    ``wcrl.algos.gradient_step`` (what ``wcrl.train.Trainer._update`` does; no simulator import), and the loss. ``device``: as ``train.device`` does it (networks built
     on the CPU then moved, before the optimizers; the replay storage on the device)."""
     from tensordict import TensorDict
     from torchrl.data import Bounded, LazyTensorStorage, ReplayBuffer
     from torchrl.objectives import SoftUpdate
 
-    from wcrl.algos import param_groups
+    from wcrl.algos import gradient_step, param_groups
     from wcrl.losses import FusedSoftUpdate
     from wcrl.models import sac_actor_critic
-    from wcrl.train import Trainer
 
     torch.manual_seed(seed)
     spec = Bounded(-1.0, 1.0, shape=(ACT,))
@@ -101,13 +99,10 @@ def make_wcrl(loss_cls, buffer_size: int, seed: int, fused_adam: bool = True, fu
     }, [n])
     buffer = ReplayBuffer(storage=LazyTensorStorage(n, device=device), batch_size=BATCH)
     buffer.extend(data.select(*loss.in_keys, strict=False))
-    trainer = SimpleNamespace(buffer=buffer, loss=loss, optimizers=optimizers, updates=0,
-                              cfg=SimpleNamespace(train=SimpleNamespace(grad_clip=None)),
-                              parts=SimpleNamespace(target_updater=updater))
 
     def run(steps: int) -> None:
         for _ in range(steps):
-            Trainer._update(trainer)
+            gradient_step(loss, optimizers, updater, buffer.sample())
         if device.type == "cuda":
             torch.cuda.synchronize(device)  # the timed work is the GPU's, not only its launch
 
