@@ -285,6 +285,9 @@ def _furnish(cell: _Cell, cfg: GeneratorConfig, rng) -> tuple[list[Box], list[Cy
     return boxes, cylinders, discs
 
 
+HALL_MARGIN = 0.35  # m: a hall's free area stops this far inside its cell
+
+
 def _layout(cfg: GeneratorConfig, rng) -> tuple[World, list[tuple[float, float]]]:
     """One building: the world and the free rectangles of its rooms and junctions (for validation)."""
     rows = int(rng.integers(cfg.rows[0], cfg.rows[1] + 1))
@@ -304,13 +307,10 @@ def _layout(cfg: GeneratorConfig, rng) -> tuple[World, list[tuple[float, float]]
         for c in range(cols):
             cell = _Cell(r, c)
             cx, cy = (c + 0.5) * S, (r + 0.5) * S
-            if (r, c) in open_block:
-                cell.kind, cell.open, m = "hall", True, 0.35
-                cell.rect = (c * S + m, r * S + m, (c + 1) * S - m, (r + 1) * S - m)
-                ras.carve(*cell.rect)
-            elif rng.random() < cfg.room_p:
-                if rng.random() < cfg.hall_p:
-                    cell.kind, m = "hall", 0.35
+            cell.open = (r, c) in open_block  # an open-hall cell draws nothing: the others' draws stay as they were
+            if cell.open or rng.random() < cfg.room_p:
+                if cell.open or rng.random() < cfg.hall_p:
+                    cell.kind, m = "hall", HALL_MARGIN
                     cell.rect = (c * S + m, r * S + m, (c + 1) * S - m, (r + 1) * S - m)
                 else:
                     cell.kind = "room"
@@ -323,7 +323,7 @@ def _layout(cfg: GeneratorConfig, rng) -> tuple[World, list[tuple[float, float]]
             cells[(r, c)] = cell
     if open_block:  # no walls between its four cells
         r0, c0 = min(open_block)
-        ras.carve(c0 * S + 0.35, r0 * S + 0.35, (c0 + 2) * S - 0.35, (r0 + 2) * S - 0.35)
+        ras.carve(c0 * S + HALL_MARGIN, r0 * S + HALL_MARGIN, (c0 + 2) * S - HALL_MARGIN, (r0 + 2) * S - HALL_MARGIN)
     # corridor widths per edge (between two junctions, or from a junction to a room's door)
     width_of = {e: float(rng.uniform(*cfg.corridor_width)) for e in sorted(edges, key=sorted)}
     for (r, c), cell in cells.items():
