@@ -1,7 +1,7 @@
 """The simulated user's clean command: a frozen autonomous policy (Sec. 4.2, docs/thesis_notes.md §4).
 
 :class:`AutonomousUser` loads a trained autonomous SAC policy from a ``wcrl.train`` checkpoint
-(``policies/sac_wst/policy.pt`` by default in ``conf/task/shared_control.yaml``) and, every step
+(``policies/generalist/policy.pt`` by default in ``conf/task/shared_control.yaml``) and, every step
 and at reset, writes
 
 * ``user_observation`` [..., n] in [0, 1]: the user's own goal-aware observation (the autonomous

@@ -18,7 +18,7 @@ from wcrl.envs import AgreeabilityReward, AutonomousUser, make_env, user_passthr
 from wcrl.envs.factory import make_batched_env
 from wcrl.envs.shared_control import derive_seed
 
-CKPT = "policies/sac_wst/policy.pt"
+CKPT = "policies/generalist/policy.pt"  # the default user (conf/task/shared_control.yaml)
 V_MAX, W_MAX = 0.67, 1.3
 
 

@@ -14,11 +14,13 @@ reward:
   k: 5.0
   min_safety_range: 0.25
   l_v: 0.2                     # crash_reward (-100) and the rest: autonomous.yaml's
-# The simulated user's clean command (Sec. 4.2): the frozen autonomous SAC policy. A relative
+# The simulated user's clean command (Sec. 4.2): the frozen autonomous SAC policy, the Chapter 3
+# generalist (issue 17: it ties policies/sac_wst on the combined track, 0.545 of the goals sampled, and
+# is the one trained in the buildings the assistive agents train in; docs/decisions.md). A relative
 # checkpoint path is tried against the working directory, Hydra's original working directory and
 # the wcrl project root. deterministic: false = the stochastic policy (the thesis's user).
 user_model:
-  checkpoint: policies/sac_wst/policy.pt
+  checkpoint: policies/generalist/policy.pt
   deterministic: false
 # The user-intent prior (Eq. 4.1): N(user_action, scale^2) per dimension (scale: one value or
 # [s_v, s_w]); window: n fits the Gaussian to the last n commands instead (Sec. 4.2.2), null: fixed.
