@@ -24,10 +24,6 @@ weights never appear in ``env.parameters()`` / ``state_dict()`` or in a loss's p
 Batches: works unbatched and natively batched (any leading batch shape); partial resets (TorchRL's
 ``"_reset"`` mask): the envs being reset get a fresh command, the others re-emit their last one.
 
-A policy trained with ``task.action_repeat = k`` (a decision every k control periods) decides at its
-own rate here too: each chair's command is recomputed every k steps of the env (at a reset and then
-every k-th step) and held in between, as in its training.
-
 Only checkpoints trained with ``sensors.history = 1`` are supported (a stacked-frame user would need
 its own frame buffer); others raise ``ValueError``.
 """
@@ -40,6 +36,7 @@ from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite
 
 from wcrl.eval.checkpoints import project_root, resolve_checkpoint_path  # the one resolution path; importable from here too
+from wcrl.tasks.navigation import check_removed_action_repeat
 
 from .transforms import ObservationAssembler
 from .users import _SeededTransform, _check_finite, reset_mask
@@ -76,10 +73,7 @@ class AutonomousUser(_SeededTransform):
             raise ValueError(f"user-model checkpoint {str(path)!r} was trained with sensors.history={history}; "
                              "AutonomousUser supports history 1 only")
         actor, obs_dim = load_actor(stored)
-        repeat = OmegaConf.select(cfg, "task.action_repeat", default=1)
-        repeat_n = int(repeat if repeat is not None else 1)
-        if repeat_n < 1:
-            raise ValueError(f"user-model checkpoint {str(path)!r}: task.action_repeat={repeat!r} (must be >= 1)")
+        check_removed_action_repeat(cfg.get("task"), f"user-model checkpoint {str(path)!r}")  # 5 Hz users: removed
         super().__init__(in_keys=[], out_keys=[obs_key, out_key], seed=seed)
         # not registered: the frozen weights stay out of parameters(), state_dict() and any loss
         object.__setattr__(self, "_net", actor.module[0].module)  # obs -> (loc, scale)
@@ -88,9 +82,7 @@ class AutonomousUser(_SeededTransform):
         self.checkpoint = str(path)
         self.deterministic = bool(deterministic)
         self.obs_dim = obs_dim
-        self.action_repeat = repeat_n  # the checkpoint's decision period, in control periods
         self._prev: torch.Tensor | None = None
-        self._age: torch.Tensor | None = None  # steps since each chair's last decision
 
     # ------------------------------------------------------------------ helpers
     def _ensure_built(self, spec: Composite | None = None) -> None:
@@ -132,12 +124,6 @@ class AutonomousUser(_SeededTransform):
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
         obs = self.user_observation(next_tensordict)
         a = self.command(obs)
-        prev, age = self._prev, self._age
-        if self.action_repeat > 1 and prev is not None and age is not None and prev.shape == a.shape:
-            age = age + 1
-            decide = age >= self.action_repeat
-            a = torch.where(decide.unsqueeze(-1), a, prev)  # held between the user's decisions
-            self._age = torch.where(decide, torch.zeros_like(age), age)
         self._prev = a.clone()
         next_tensordict.set(self.out_keys[0], obs)
         next_tensordict.set(self.out_keys[1], a)
@@ -150,10 +136,6 @@ class AutonomousUser(_SeededTransform):
         prev = self._prev
         if prev is not None and prev.shape == a.shape and prev.device == a.device:
             a = torch.where(mask.unsqueeze(-1), a, prev)  # envs not reset keep their command
-        age = self._age
-        if age is None or age.shape != mask.shape:
-            age = torch.zeros(mask.shape, dtype=torch.long, device=a.device)
-        self._age = torch.where(mask, torch.zeros_like(age), age)
         self._prev = a.clone()
         tensordict_reset.set(self.out_keys[0], obs)
         tensordict_reset.set(self.out_keys[1], a)

@@ -100,7 +100,6 @@ class WheelchairEnv(EnvBase):
         self.sims = [WheelchairSim(world, robot, sensors, physics, randomization, seed=0) for _ in range(self.num_envs)]
         self.tasks = [NavigationTask(sim, dataclasses.replace(task), reward, worlds) for sim in self.sims]
         self.sim, self.task = self.sims[0], self.tasks[0]
-        self.action_repeat = int(task.action_repeat)  # control periods per env step (task.action_repeat)
         self.range_keys = list(sensors)
         self._last: list[tuple] = [None] * self.num_envs
         self._make_specs()
@@ -191,15 +190,10 @@ class WheelchairEnv(EnvBase):
         a = np.clip(a, -1.0, 1.0)  # documented: out-of-range actions are clipped
         rows = []
         for i, (sim, task) in enumerate(zip(self.sims, self.tasks)):
-            reward = 0.0
-            for _ in range(self.action_repeat):  # task.action_repeat: one decision holds the action
-                reading = sim.step(a[i])
-                res = task.step(reading)
-                reward += res.reward
-                if res.terminated or res.truncated or res.goal_reached:
-                    break
+            reading = sim.step(a[i])
+            res = task.step(reading)
             self._last[i] = (reading, res.goal, res.goal_reached, res.subgoal_index, res.crash)
-            rows.append(self._last[i] + (reward, res.terminated, res.truncated))
+            rows.append(self._last[i] + (res.reward, res.terminated, res.truncated))
         return self._output(rows)
 
     def _set_seed(self, seed: int | None) -> None:
@@ -217,17 +211,6 @@ class WheelchairEnv(EnvBase):
         """Evaluation scenario for the next resets (with ``task.reset_mode='eval'``)."""
         for task in self.tasks:
             task.set_scenario(name)
-
-    @property
-    def decision_period(self) -> float:
-        """Seconds one env step lasts: ``physics.control_period`` x ``task.action_repeat`` (a step that ends
-        at a terminal period or a reached subgoal is shorter)."""
-        return float(self.sim.physics.control_period) * self.action_repeat
-
-    @property
-    def max_decisions(self) -> int:
-        """The task's ``max_steps`` (control periods) in env steps."""
-        return -(-int(self.task.max_steps) // self.action_repeat)
 
     @property
     def world(self) -> World:

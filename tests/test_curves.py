@@ -6,29 +6,25 @@ import argparse
 import numpy as np
 import pytest
 
-from wcrl.reproduce.curves import decision_period, read_curves, run_curves
+from wcrl.reproduce.curves import read_curves, run_curves
 
 
-def _run(tmp_path, name, rows, repeat=None):
+def _run(tmp_path, name, rows):
     run = tmp_path / name
     ev = run / "logs" / "sac_seed0" / "scalars" / "eval"
     (ev / "procedural").mkdir(parents=True)
     (ev / "goals_sc2.csv").write_text("".join(f"{s},{v}\n" for s, v in rows))
     (ev / "procedural" / "success.csv").write_text("25000,0.5\n")
-    (run / ".hydra").mkdir()
-    task = f"task:\n  action_repeat: {repeat}\n" if repeat else ""
-    (run / ".hydra" / "config.yaml").write_text("physics:\n  control_period: 0.05\n" + task)
     return run
 
 
-def test_curves_reads_logs_and_scales_by_decision_period(tmp_path):
+def test_curves_reads_logs_of_several_runs(tmp_path):
     a = _run(tmp_path, "a", [(25000, 0.0), (50000, 0.4), (75000, 0.2)])
-    b = _run(tmp_path, "b", [(25000, 0.6)], repeat=4)
+    b = _run(tmp_path, "b", [(25000, 0.6)])
     assert sorted(read_curves(a)) == ["goals_sc2", "procedural/success"]
     assert read_curves(a, ["goals_sc2"])["goals_sc2"].tolist() == [[25000, 0.0], [50000, 0.4], [75000, 0.2]]
-    assert decision_period(a) == pytest.approx(0.05) and decision_period(b) == pytest.approx(0.2)
     out = tmp_path / "out"
-    args = argparse.Namespace(runs=[str(a), str(b)], keys=["goals_sc2", "missing"], x="seconds", out=str(out), name="cmp")
+    args = argparse.Namespace(runs=[str(a), str(b)], keys=["goals_sc2", "missing"], out=str(out), name="cmp")
     curves = run_curves(args)
     assert np.allclose(curves["b"]["goals_sc2"], [[25000, 0.6]])
     text = (out / "cmp.md").read_text()

@@ -141,37 +141,14 @@ def test_main_job_writes_picture_and_metrics(tmp_path):
     assert "| scenario |" in (tmp_path / "metrics.md").read_text()
 
 
-def test_action_repeat_holds_the_action_and_sums_rewards():
-    """task.action_repeat=k: one env step is k control periods of the held action (the task's step
-    counter advances by k, the chair ends where k single steps put it), its reward is the sum of theirs,
-    and a terminal period ends the decision there."""
-    env = make_env(compose("config", ["task.action_repeat=3"]), num_envs=1, seed=0)
-    ref = make_env(compose("config"), num_envs=1, seed=0)
-    try:
-        td, td_ref = env.reset(), ref.reset()
-        assert torch.equal(td["true_pose"], td_ref["true_pose"])  # same seed, same start
-        a = torch.tensor([[1.0, 0.1]])  # full speed ahead: the run ends (crash or goal) within 400 periods
-        for decision in range(1, 200):
-            nxt = env.step(td.set("action", a))["next"]
-            total = 0.0
-            for _ in range(3):
-                td_ref = ref.step(td_ref.set("action", a))["next"].clone()
-                total += float(td_ref["reward"])
-                if bool(td_ref["done"]) or bool(td_ref["goal_reached"]):
-                    break
-            assert env.base_env.tasks[0].steps == ref.base_env.tasks[0].steps
-            assert torch.allclose(nxt["true_pose"], td_ref["true_pose"], atol=1e-5)
-            assert float(nxt["reward"]) == pytest.approx(total, rel=1e-5, abs=1e-4)
-            assert bool(nxt["done"]) == bool(td_ref["done"])
-            if bool(nxt["done"]):
-                break
-            td = nxt
-        assert bool(nxt["done"]) and decision > 1
-    finally:
-        env.close()
-        ref.close()
+def test_stored_action_repeat_1_loads_and_more_is_refused():
+    """task.action_repeat (the 5 Hz decision-period experiment) was removed: a stored config's
+    ``action_repeat: 1`` (checkpoints written while it existed, policies/generalist) is dropped on load;
+    k > 1 raises a clear error naming the removed option."""
+    from wcrl.tasks.navigation import TaskConfig
 
-
-def test_action_repeat_must_be_a_positive_integer():
-    with pytest.raises(ValueError, match="action_repeat"):
-        make_env(compose("config", ["task.action_repeat=0"]), num_envs=1, seed=0)
+    assert TaskConfig.from_mapping({"action_repeat": 1, "crash_range": 0.05}) == TaskConfig()
+    with pytest.raises(ValueError, match="task.action_repeat=4: the option was removed"):
+        TaskConfig.from_mapping({"action_repeat": 4})
+    with pytest.raises(ValueError, match="removed"):
+        make_env(compose("config", ["+task.action_repeat=4"]), num_envs=1, seed=0)

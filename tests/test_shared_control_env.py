@@ -265,36 +265,19 @@ def test_passthrough_policy_executes_user_command(cfg):
         _close(env)
 
 
-def test_user_trained_with_action_repeat_decides_at_its_own_rate(tmp_path):
-    """A user policy trained with task.action_repeat=k re-decides every k steps of the 20 Hz
-    shared-control env (at a reset, then every k-th step) and holds its command in between."""
+def test_user_checkpoint_trained_at_5hz_is_refused(tmp_path):
+    """task.action_repeat was removed: a user-model checkpoint trained with action_repeat 4 raises a
+    clear error naming the option; the default user (its stored config has action_repeat: 1) loads."""
     from wcrl.checkpoint import load_checkpoint, save_checkpoint
 
     ckpt = load_checkpoint(CKPT)
     cfg = OmegaConf.create(ckpt["config"])
+    assert cfg.task.action_repeat == 1
     cfg.task.action_repeat = 4
     payload = {k: v for k, v in ckpt.items() if k != "sha256"}
     payload["config"] = OmegaConf.to_yaml(cfg)
     slow = tmp_path / "user_5hz.pt"
     save_checkpoint(payload, slow)
-    assert AutonomousUser(slow).action_repeat == 4 and AutonomousUser(CKPT).action_repeat == 1
-
-    def commands(path):
-        env = make_env(_cfg(user="optimal", max_steps=200, extra=[f"task.user_model.checkpoint={path}",
-                                                                  "task.user_model.deterministic=true"]), seed=0)
-        try:
-            td = env.reset()
-            out = [td["user_action_clean"].clone()]
-            for _ in range(9):
-                td = env.step(td.set("action", torch.tensor([0.4, 0.0])))["next"]
-                out.append(td["user_action_clean"].clone())
-            return out
-        finally:
-            _close(env)
-
-    held = commands(slow)
-    for t in range(1, 10):
-        same = torch.equal(held[t], held[t - 1])
-        assert same == (t % 4 != 0), t  # new decisions at steps 4 and 8 only
-    fresh = commands(CKPT)
-    assert sum(not torch.equal(fresh[t], fresh[t - 1]) for t in range(1, 10)) >= 7  # a 20 Hz user re-decides every step
+    with pytest.raises(ValueError, match="task.action_repeat=4: the option was removed"):
+        AutonomousUser(slow)
+    assert AutonomousUser(CKPT).obs_dim == 16

@@ -42,11 +42,11 @@ def run_episode(env, scenario: str, driver) -> tuple[dict, dict]:
     :class:`~wcrl.eval.DriverPolicy`); returns (metrics row, trajectory record for the picture)."""
     env.set_scenario(scenario)
     base = env.base_env
-    dt = base.decision_period
+    dt = base.sim.physics.control_period
     range_key = base.range_keys[0]
     policy = DriverPolicy(driver, range_key, front_slice(range_key))
     ep = run_episodes(env, policy, 1)[0]
-    m = episode_metrics(ep, dt, base.max_decisions)
+    m = episode_metrics(ep, dt, base.task.max_steps)
     reached, n_goals, end = m["goals_reached"], m["n_goals"], m["end"]
     row = {
         "scenario": scenario, "policy": type(driver).__name__, "success": m["full_success"],

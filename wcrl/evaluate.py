@@ -67,8 +67,8 @@ def run_episodes(env, policy, scenario: str, episodes: int, deterministic: bool)
     """``episodes`` episodes of ``scenario`` from its start (:func:`wcrl.eval.run_episodes`); one row per
     episode with :func:`wcrl.eval.episode_metrics` (float32 reductions, as the tables always had)."""
     env.base_env.set_scenario(scenario)
-    dt = env.base_env.decision_period  # = physics.control_period unless task.action_repeat > 1
-    max_steps = env.base_env.max_decisions
+    dt = env.base_env.sim.physics.control_period
+    max_steps = env.base_env.task.max_steps
     etype = ExplorationType.DETERMINISTIC if deterministic else ExplorationType.RANDOM
     rows = []
     for ep in core_run_episodes(env, policy, episodes, max_steps=max_steps, exploration=etype):

@@ -156,7 +156,7 @@ def io_spec(env, cfg) -> dict:
             "max_linear_speed": float(robot.max_linear_speed),
             "max_angular_speed": float(robot.max_angular_speed),
         },
-        "control_period_s": float(env.base_env.decision_period),  # x task.action_repeat: one decision
+        "control_period_s": float(env.base_env.sim.physics.control_period),
     }
     return out
 

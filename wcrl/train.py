@@ -65,9 +65,10 @@ def evaluate_policy(env, policy, episodes: int, seed: int, scenarios: list[str] 
     env.set_seed(seed)
     base = env.base_env
     pick = (lambda i: base.set_scenario(scenarios[i % len(scenarios)])) if scenarios else None
-    eps = run_episodes(env, policy, episodes, max_steps=base.max_decisions, before_episode=pick,
+    eps = run_episodes(env, policy, episodes, max_steps=base.task.max_steps, before_episode=pick,
                        exploration=ExplorationType.DETERMINISTIC)
-    ms = [episode_metrics(ep, base.decision_period, base.max_decisions, precision="float32") for ep in eps]
+    dt = base.sim.physics.control_period
+    ms = [episode_metrics(ep, dt, base.task.max_steps, precision="float32") for ep in eps]
     out = {"return": float(np.mean([m["reward"] for m in ms])), "success": float(np.mean([float(m["full_success"]) for m in ms])),
            "crash": float(np.mean([float(m["crash"]) for m in ms])), "length": float(np.mean([m["steps"] for m in ms]))}
     per_scenario: dict[str, list[tuple[float, float]]] = {}

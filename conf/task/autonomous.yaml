@@ -17,7 +17,6 @@ start_goal_clearance: 1.0
 arena_clearance: 0.9
 eval_start_jitter: 0.0
 eval_yaw_jitter_deg: 0.0
-action_repeat: 1              # control periods per decision (held action, summed reward); >1 is an experiment
 reward:
   mode: autonomous
   l_d: 5.0

@@ -499,7 +499,7 @@ def load_deployment(checkpoint: str | Path, cfg: ControllerConfig | None = None,
         if layout is None:
             raise ValueError(f"checkpoint {checkpoint} has no sonar sensors: deployment needs the 11 sonars")
         layout = SimpleNamespace(mounts=np.array(layout.mounts, dtype=np.float64))
-        period = float(base.decision_period)  # physics.control_period x task.action_repeat
+        period = float(base.sim.physics.control_period)
     finally:
         env.close()
     entries = OmegaConf.select(pcfg, "task.observation")

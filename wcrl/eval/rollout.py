@@ -179,7 +179,7 @@ def run_episodes(env, policy, episodes: int, *, max_steps: int | None = None,
     base = env.base_env
     with _exploration(exploration), torch.no_grad():
         if len(env.batch_size) == 0:
-            return _unbatched(env, base, policy, episodes, max_steps or base.max_decisions, before_episode)
+            return _unbatched(env, base, policy, episodes, max_steps or base.task.max_steps, before_episode)
         if before_episode is not None:
             raise ValueError("before_episode needs an unbatched env (a batched env resets its chairs as they finish)")
         return _batched(env, base, policy, episodes)

@@ -13,7 +13,7 @@
     python -m wcrl.reproduce select --run outputs/train/<run> [--episodes 10]  # the checkpoint to ship (wst_train only)
     python -m wcrl.reproduce risk_scale [--steps 3000]                       # the Eq. 4.10-4.11 risk per world, unassisted
     python -m wcrl.reproduce training_starts [--starts 20]                   # Sec. 3.5.1 starts the scripted driver recovers from
-    python -m wcrl.reproduce curves --runs outputs/train/a outputs/train/b [--x seconds]  # in-training eval curves side by side
+    python -m wcrl.reproduce curves --runs outputs/train/a outputs/train/b  # in-training eval curves side by side
     python -m wcrl.reproduce coverage [--worlds procedural wst_train] [--set k=v]  # training starts that see open space
 
 Outputs (``--out`` changes the folder): ``docs/results/table3_4.md``, ``table3_5.md``, ``hall.md``

@@ -1,17 +1,15 @@
 """In-training evaluation curves of several runs side by side (experiments, provenance).
 
     python -m wcrl.reproduce curves --runs outputs/train/a outputs/train/b [--keys success_sc1 goals_sc2]
-                                    [--x steps|seconds] [--out docs/results/curves] [--name compare]
+                                    [--out docs/results/curves] [--name compare]
 
 Reads what ``wcrl.train`` logs after every in-training evaluation (the CSV logger's
 ``<run>/logs/<exp>/scalars/eval/<key>.csv``, rows ``step,value``; ``procedural/success`` names a world's
 own evaluation) and writes ``<out>/<name>.png`` (one panel per key, one line per run) and
 ``<out>/<name>.md``: per run and key, the evaluations, the last value, the best and where it came,
-and the mean of the last five. ``--x seconds`` puts simulated time on the x axis (env steps x the run's
-decision period, ``physics.control_period`` x ``task.action_repeat`` from its ``.hydra/config.yaml``),
-so that runs with different decision periods compare at equal driving time. The in-training
-evaluations are a few deterministic episodes each: curves to compare, never a table's figures (those
-need 100 episodes per cell).
+and the mean of the last five; the x axis is env steps. The in-training evaluations are a few
+deterministic episodes each: curves to compare, never a table's figures (those need 100 episodes per
+cell).
 """
 from __future__ import annotations
 
@@ -23,7 +21,7 @@ import numpy as np
 
 from .common import RESULTS
 
-__all__ = ["read_curves", "decision_period", "curves_table", "plot_curves", "run_curves", "add_parser"]
+__all__ = ["read_curves", "curves_table", "plot_curves", "run_curves", "add_parser"]
 
 DEFAULT_KEYS = ("success_sc1", "goals_sc1", "success_sc2", "goals_sc2")
 
@@ -60,20 +58,6 @@ def read_curves(run: str | Path, keys=None) -> dict[str, np.ndarray]:
     return out
 
 
-def decision_period(run: str | Path) -> float:
-    """Seconds of simulated driving per env step of ``run``: its ``physics.control_period`` x
-    ``task.action_repeat`` (the defaults, 0.05 and 1, when its ``.hydra/config.yaml`` lacks them)."""
-    from omegaconf import OmegaConf
-
-    path = Path(run) / ".hydra" / "config.yaml"
-    if not path.is_file():
-        raise FileNotFoundError(f"{run}: no .hydra/config.yaml (--x seconds needs the run's config)")
-    cfg = OmegaConf.load(path)
-    period = float(OmegaConf.select(cfg, "physics.control_period", default=0.05))
-    repeat = int(OmegaConf.select(cfg, "task.action_repeat", default=1))
-    return period * repeat
-
-
 def curves_table(curves: dict[str, dict[str, np.ndarray]], command: str) -> str:
     lines = [f"In-training evaluation curves (`{command}`): a few deterministic episodes per evaluation, to compare "
              "runs, not a table's figures.", "",
@@ -89,7 +73,7 @@ def curves_table(curves: dict[str, dict[str, np.ndarray]], command: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot_curves(curves: dict[str, dict[str, np.ndarray]], keys, path: Path, xlabel: str, scale: dict[str, float]) -> None:
+def plot_curves(curves: dict[str, dict[str, np.ndarray]], keys, path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -103,9 +87,9 @@ def plot_curves(curves: dict[str, dict[str, np.ndarray]], keys, path: Path, xlab
         for run, by_key in curves.items():
             rows = by_key.get(key)
             if rows is not None and len(rows):
-                ax.plot(rows[:, 0] * scale[run], rows[:, 1], "o-", ms=2.5, lw=1.0, label=run, alpha=0.85)
+                ax.plot(rows[:, 0], rows[:, 1], "o-", ms=2.5, lw=1.0, label=run, alpha=0.85)
         ax.set_title(key)
-        ax.set_xlabel(xlabel)
+        ax.set_xlabel("env steps")
         ax.grid(alpha=0.3)
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
@@ -121,20 +105,12 @@ def run_curves(args: argparse.Namespace) -> dict:
     curves = {r.name: read_curves(r, keys) for r in runs}
     if len(set(curves)) != len(runs):
         raise SystemExit("error: two runs share a folder name; give runs with distinct names")
-    if args.x == "seconds":
-        scale = {r.name: decision_period(r) / 3600.0 for r in runs}
-        xlabel = "simulated driving time (h)"
-    else:
-        scale = {r.name: 1.0 for r in runs}
-        xlabel = "env steps (decisions)"
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     command = "python -m wcrl.reproduce curves --runs " + " ".join(str(r) for r in runs) + " --keys " + " ".join(keys)
-    if args.x != "steps":
-        command += f" --x {args.x}"
     text = curves_table(curves, command)
     (out / f"{args.name}.md").write_text(text)
-    plot_curves(curves, keys, out / f"{args.name}.png", xlabel, scale)
+    plot_curves(curves, keys, out / f"{args.name}.png")
     print(text)
     print(f"wrote {out / (args.name + '.md')} and {out / (args.name + '.png')}")
     return curves
@@ -144,7 +120,5 @@ def add_parser(sub) -> None:
     p = sub.add_parser("curves", help="in-training evaluation curves of several runs side by side")
     p.add_argument("--runs", nargs="+", required=True, help="training run folders (outputs/train/<run>)")
     p.add_argument("--keys", nargs="+", default=None, help=f"eval keys (default {' '.join(DEFAULT_KEYS)})")
-    p.add_argument("--x", choices=("steps", "seconds"), default="steps",
-                   help="x axis: env steps, or simulated driving time (runs with different decision periods)")
     p.add_argument("--out", default=str(RESULTS / "curves"), help="output folder (default docs/results/curves)")
     p.add_argument("--name", default="curves", help="file stem of the .md and .png (default curves)")

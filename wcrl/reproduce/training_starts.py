@@ -22,9 +22,9 @@ fails may still be feasible for a better driver, so the recovered share is a low
 
 With ``--checkpoint`` the policy drives instead, in its own training distribution: ``--episodes``
 training resets of ``--world`` (``task.reset_mode=train``: a random scenario, subgoal and start, as
-Sec. 3.5.1 draws them, with the checkpoint's stored config, decision period included), deterministic
-actions unless ``--stochastic`` (what training explores with). Per scenario and start subgoal: the share
-of episodes that reach that first subgoal, and how the others ended (crash, stuck, or still moving at
+Sec. 3.5.1 draws them, with the checkpoint's stored config), deterministic actions unless
+``--stochastic`` (what training explores with). Per scenario and start subgoal: the share of episodes
+that reach that first subgoal, and how the others ended (crash, stuck, or still moving at
 ``--max-steps``: :func:`episode_outcome`).
 Whether a policy has learnt a segment from the starts it trains on, before asking whether it
 chains the segments: writes ``<out>/policy_starts.md`` / ``.json``.
@@ -45,10 +45,9 @@ __all__ = ["drive_from", "measure", "training_starts_table", "measure_policy", "
            "run_training_starts", "add_parser"]
 
 
-def drive_from(sim, task, scenario, k: int, pose, s: float, max_steps: int, action_repeat: int = 1) -> str:
+def drive_from(sim, task, scenario, k: int, pose, s: float, max_steps: int) -> str:
     """``'recovered'``, ``'crash'`` or ``'timeout'``: the scripted follower from ``pose`` (at arc length
-    ``s`` of ``scenario``'s reference path) toward subgoal ``k``, deciding every ``action_repeat`` control
-    periods (``task.action_repeat``: the command is held in between; crash and goal are checked every period)."""
+    ``s`` of ``scenario``'s reference path) toward subgoal ``k``."""
     from wcrl.drivers import PathFollower, front_slice
 
     follower = PathFollower(list(scenario.path))
@@ -57,11 +56,8 @@ def drive_from(sim, task, scenario, k: int, pose, s: float, max_steps: int, acti
     front = front_slice(key)
     goal = scenario.subgoals[k]
     reading = sim.reset(pose)
-    action = None
-    for t in range(max_steps):
-        if t % action_repeat == 0:
-            action = follower.act(reading["true_pose"], reading[key][front])
-        reading = sim.step(action)
+    for _ in range(max_steps):
+        reading = sim.step(follower.act(reading["true_pose"], reading[key][front]))
         if bool(reading["contact"][0]) or float(reading["clearance"][0]) < task.cfg.crash_range:
             return "crash"
         if math.dist(goal, reading["true_pose"][:2]) < task.world.goal_radius:
@@ -69,8 +65,7 @@ def drive_from(sim, task, scenario, k: int, pose, s: float, max_steps: int, acti
     return "timeout"
 
 
-def measure(world: str = "wst_train", starts: int = 20, seed: int = 0, max_steps: int = 1200,
-            action_repeat: int = 1) -> dict:
+def measure(world: str = "wst_train", starts: int = 20, seed: int = 0, max_steps: int = 1200) -> dict:
     """{scenario: [{subgoal, n, recovered, crash, timeout, failed: [[x, y, yaw_deg, outcome], ...]}, ...]}."""
     from wcrl.config import compose
     from wcrl.envs import make_env
@@ -86,7 +81,7 @@ def measure(world: str = "wst_train", starts: int = 20, seed: int = 0, max_steps
                 failed = []
                 for _ in range(starts):
                     pose, s = task.train_start(scenario, k)
-                    outcome = drive_from(sim, task, scenario, k, pose, s, max_steps, action_repeat)
+                    outcome = drive_from(sim, task, scenario, k, pose, s, max_steps)
                     counts[outcome] += 1
                     if outcome != "recovered":
                         failed.append([round(pose.x, 2), round(pose.y, 2), round(math.degrees(pose.yaw)), outcome])
@@ -176,14 +171,11 @@ def policy_starts_table(results: dict, checkpoint: str, world: str, episodes: in
     return "\n".join(lines)
 
 
-def training_starts_table(results: dict, world: str, starts: int, seed: int, max_steps: int,
-                          action_repeat: int = 1) -> str:
-    flag = f" --action-repeat {action_repeat}" if action_repeat > 1 else ""
-    every = f", deciding every {action_repeat} control periods" if action_repeat > 1 else ""
+def training_starts_table(results: dict, world: str, starts: int, seed: int, max_steps: int) -> str:
     lines = [f"Training starts on `{world}` the scripted driver recovers from (`python -m wcrl.reproduce training_starts "
-             f"--world {world} --starts {starts} --seed {seed} --max-steps {max_steps}{flag}`): {starts} starts per subgoal drawn "
-             f"by the task's sampler (Sec. 3.5.1: +-0.15 m lateral, +-30 deg), the path follower driving from each to "
-             f"its subgoal{every}; crash is the training rule. A lower bound on the feasible share.", "",
+             f"--world {world} --starts {starts} --seed {seed} --max-steps {max_steps}`): {starts} starts per subgoal drawn "
+             "by the task's sampler (Sec. 3.5.1: +-0.15 m lateral, +-30 deg), the path follower driving from each to "
+             "its subgoal; crash is the training rule. A lower bound on the feasible share.", "",
              "| scenario | subgoal | recovered [95 % CI] | crash | timeout | failed starts (x, y, yaw deg) |",
              "|---|---|---|---|---|---|"]
     total = n = 0
@@ -215,17 +207,15 @@ def run_training_starts(args: argparse.Namespace) -> dict:
                                                             "results": results}, indent=1))
         print(text)
         return results
-    if args.starts < 1 or args.max_steps < 1 or args.action_repeat < 1:
-        raise SystemExit("error: --starts, --max-steps and --action-repeat must be >= 1")
-    results = measure(args.world, args.starts, args.seed, args.max_steps, args.action_repeat)
+    if args.starts < 1 or args.max_steps < 1:
+        raise SystemExit("error: --starts and --max-steps must be >= 1")
+    results = measure(args.world, args.starts, args.seed, args.max_steps)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    text = training_starts_table(results, args.world, args.starts, args.seed, args.max_steps, args.action_repeat)
-    stem = "training_starts" if args.action_repeat == 1 else f"training_starts_repeat{args.action_repeat}"
-    (out / f"{stem}.md").write_text(text)
-    (out / f"{stem}.json").write_text(json.dumps({"world": args.world, "starts": args.starts, "seed": args.seed,
-                                                  "max_steps": args.max_steps, "action_repeat": args.action_repeat,
-                                                  "results": results}, indent=1))
+    text = training_starts_table(results, args.world, args.starts, args.seed, args.max_steps)
+    (out / "training_starts.md").write_text(text)
+    (out / "training_starts.json").write_text(json.dumps({"world": args.world, "starts": args.starts, "seed": args.seed,
+                                                          "max_steps": args.max_steps, "results": results}, indent=1))
     print(text)
     return results
 
@@ -236,8 +226,6 @@ def add_parser(sub) -> None:
     p.add_argument("--starts", type=int, default=20, help="starts per subgoal (default 20)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-steps", type=int, default=1200, help="steps per start before it counts as a timeout (default 1200 = 60 s)")
-    p.add_argument("--action-repeat", type=int, default=1,
-                   help="control periods per decision, as task.action_repeat (default 1 = 20 Hz); >1 writes training_starts_repeat<k>.md")
     p.add_argument("--checkpoint", default=None,
                    help="drive this policy from its own training resets instead of the scripted follower (policy_starts.md)")
     p.add_argument("--episodes", type=int, default=220, help="with --checkpoint: training-reset episodes (default 220)")

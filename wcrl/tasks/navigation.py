@@ -76,6 +76,22 @@ REMOVED_TASK_KEYS = frozenset({
 })
 
 
+def check_removed_action_repeat(task_cfg, source: str | None = None) -> None:
+    """The decision-period experiment (``task.action_repeat``: one decision held for k control periods) was
+    removed on 2026-12-17 (docs/decisions.md "Two experiments on why Sc.2 is not learnt"). A stored config's
+    ``action_repeat: 1`` (every checkpoint written while it existed) is the 20 Hz every policy runs at and
+    passes; k > 1 was a policy trained to decide every k periods, which nothing here runs as trained: a
+    ``ValueError`` naming the removed option."""
+    value = task_cfg.get("action_repeat", 1) if task_cfg is not None else 1
+    if value is not None and value != 1:
+        where = f"{source}: " if source else ""
+        raise ValueError(f"{where}task.action_repeat={value!r}: the option was removed (the 5 Hz decision-period "
+                         "experiment, docs/decisions.md); only configs with action_repeat 1 (20 Hz) still load")
+
+
+_DROPPED_ON_LOAD = REMOVED_TASK_KEYS | {"action_repeat"}  # action_repeat: 1 only (check_removed_action_repeat)
+
+
 @dataclass
 class TaskConfig:
     reset_mode: str = "train"  # train (random scenario/subgoal/start) | eval (scenario start, in order)
@@ -94,14 +110,12 @@ class TaskConfig:
     arena_clearance: float = 0.9  # m: start and goals this far from arena obstacles
     eval_start_jitter: float = 0.0  # m: eval resets move the scenario start by up to this (x and y)
     eval_yaw_jitter_deg: float = 0.0  # eval resets turn the start by up to this
-    action_repeat: int = 1  # control periods one decision lasts: the env holds the action, sums the rewards and
-                            # stops early at a terminal step or a reached subgoal (1: the thesis's 20 Hz; an
-                            # experiment outside the defaults, docs/decisions.md "Decision period")
 
     @classmethod
     def from_mapping(cls, cfg):
-        if cfg is not None and any(k in cfg for k in REMOVED_TASK_KEYS):  # checkpoints written before 2026-12-17
-            cfg = {k: v for k, v in dict(cfg).items() if k not in REMOVED_TASK_KEYS}
+        if cfg is not None and any(k in cfg for k in _DROPPED_ON_LOAD):  # checkpoints written before the removals
+            check_removed_action_repeat(cfg)
+            cfg = {k: v for k, v in dict(cfg).items() if k not in _DROPPED_ON_LOAD}
         out = dataclass_from_mapping(cls, cfg, "task")
         if out.reset_mode not in ("train", "eval"):
             raise ValueError(f"unknown reset_mode {out.reset_mode!r}; expected 'train' or 'eval'")
@@ -109,8 +123,6 @@ class TaskConfig:
             raise ValueError(f"unknown pose_source {out.pose_source!r}; expected 'odometry' or 'ground_truth'")
         if out.stuck_steps < 1:
             raise ValueError("stuck_steps must be >= 1")
-        if int(out.action_repeat) != out.action_repeat or out.action_repeat < 1:
-            raise ValueError(f"task.action_repeat must be an integer >= 1, got {out.action_repeat!r}")
         return out
 
 
