@@ -87,8 +87,11 @@ def _fake_evaluation(monkeypatch, quality: dict[str, float]) -> list:
     real = config.compose
 
     def compose(name, overrides=()):
-        return OmegaConf.create({"assist": overrides[0][7:]}) if overrides and overrides[0].startswith("assist=") \
-            else real(name, overrides)
+        if overrides and overrides[0].startswith("assist="):  # the evaluation's assist and its simulated user
+            return OmegaConf.create({"assist": overrides[0][7:], "task": {"user_model": {"checkpoint": user_model}}})
+        return real(name, overrides)
+
+    user_model = real("evaluate_shared").task.user_model.checkpoint
 
     calls = []
 
@@ -131,6 +134,7 @@ def test_table4_from_pools_seeds_marks_missing_and_judges_the_claims(tmp_path, m
         for u in chapter4.USERS:
             c = json.loads((Path("out/runs/multirun/assist") / run / "cells" / f"{variant}__{u}.json").read_text())
             assert c["settings"]["episodes"] == 10 and c["checkpoint"].endswith(f"{run}/checkpoints/best.pt")
+            assert c["settings"]["user_model"] == "policies/generalist/policy.pt"  # conf/task/shared_control.yaml
     assert len(calls) == 12 and not Path("out/cells").exists()
     md = Path("out/fig4_7.md").read_text()
     assert md.endswith(texts["fig4_7"])
@@ -147,8 +151,14 @@ def test_table4_from_pools_seeds_marks_missing_and_judges_the_claims(tmp_path, m
                       "risk awareness: a lower crash rate": "held", "risk awareness: more clearance": "held"}
     main([*args, "--only", "fig4_7"])
     assert len(calls) == 12  # cached
+    cell = Path("out/runs/multirun/assist/0_seed0/cells/uc_sac_laggy__laggy.json")
+    stale = json.loads(cell.read_text())
+    stale["settings"]["user_model"] = "policies/sac_wst/policy.pt"  # a cell of another simulated user
+    cell.write_text(json.dumps(stale))
+    main([*args, "--only", "fig4_7"])
+    assert len(calls) == 13 and json.loads(cell.read_text())["settings"]["user_model"] == "policies/generalist/policy.pt"
     main([*args[:4], "5", *args[5:], "--variants", "uc_sac_laggy_norisk"])
-    assert len(calls) == 16  # other settings: rerun
+    assert len(calls) == 17  # other settings: rerun
 
     texts = main([*args, "--only", "table4_2"])
     row = next(line for line in texts["table4_2"].splitlines() if line.startswith("| original SAC + agreeability |"))

@@ -449,15 +449,24 @@ def claim_lines(cells, rows: dict[str, str], claims: tuple[Claim, ...]) -> str:
 # table4: Tables 4.1-4.3 and Fig. 4.7
 
 
-def settings(checkpoint: str, args) -> dict:
+def _repo_path(path: str) -> str:
+    p = Path(path).resolve()
+    return p.relative_to(ROOT).as_posix() if p.is_relative_to(ROOT) else str(p)
+
+
+def settings(checkpoint: str, args, user_model: str | None = None) -> dict:
     """What a cell is run with; a cached cell is reused only with the same (a cell of before they were
-    recorded: always). The checkpoint relative to the repository when it is in it."""
-    ckpt = checkpoint
-    if checkpoint not in BUILTIN:
-        path = Path(checkpoint).resolve()
-        ckpt = path.relative_to(ROOT).as_posix() if path.is_relative_to(ROOT) else str(path)
-    return {"checkpoint": ckpt, "episodes": args.episodes, "max_steps": getattr(args, "max_steps", None),
-            "num_envs": args.num_envs, "seed": args.seed}
+    recorded: always). The checkpoints relative to the repository when they are in it; ``user_model``
+    is the simulated user's autonomous policy (``task.user_model.checkpoint``), which every cell's
+    user drives with, so a cell of another user model is run again."""
+    ckpt = checkpoint if checkpoint in BUILTIN else _repo_path(checkpoint)
+    out = {"checkpoint": ckpt, "episodes": args.episodes, "max_steps": getattr(args, "max_steps", None),
+           "num_envs": args.num_envs, "seed": args.seed}
+    if user_model is not None:
+        from ..eval.checkpoints import resolve_checkpoint_path
+
+        out["user_model"] = _repo_path(str(resolve_checkpoint_path(user_model)))
+    return out
 
 
 def run_cell(variant: str, user: str, checkpoint: str, args, cells: Path) -> dict:
@@ -467,15 +476,18 @@ def run_cell(variant: str, user: str, checkpoint: str, args, cells: Path) -> dic
     from ..evaluate_shared import evaluate_user
 
     path = cell_path(cells, variant, user)
-    wanted = settings(checkpoint, args)
-    if path.exists() and not args.force:
-        cached = json.loads(path.read_text())
-        if cached.get("settings", wanted) == wanted:
-            return cached
     max_steps = getattr(args, "max_steps", None)
     cfg = compose("evaluate_shared", [f"assist={checkpoint}", f"eval.episodes={args.episodes}",
                                       f"eval.num_envs={args.num_envs}", f"seed={args.seed}", "eval.draw_episodes=1"]
                   + ([f"eval.max_steps={max_steps}"] if max_steps else []))
+    from omegaconf import OmegaConf
+
+    user_model = OmegaConf.select(cfg, "task.user_model.checkpoint")
+    wanted = settings(checkpoint, args, None if user_model is None else str(user_model))
+    if path.exists() and not args.force:
+        cached = json.loads(path.read_text())
+        if cached.get("settings", wanted) == wanted:
+            return cached
     summary, rows = evaluate_user(cfg, user)
     summary["assist"] = variant
     out = {"summary": summary, "checkpoint": checkpoint, "settings": wanted, "episodes": [  # the world file's scene
