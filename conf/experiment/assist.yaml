@@ -24,5 +24,5 @@ hydra:
 world:
   generator:
     open_hall_p: 0.0   # no 2 x 2-cell open halls (docs/decisions.md "Open space past the sonars' range"): the
-                       # WST-trained user circles where every sonar reads 3 m, so it never reaches a door there
-                       # (docs/results/ch4/risk_scale.md); the Chapter 3 generalist ignores this key
+                       # assistive agent needs its data in doors and narrow corridors (docs/results/ch4/risk_scale.md),
+                       # and the WST-trained user circled in halls; the Chapter 3 generalist ignores this key
