@@ -27,9 +27,33 @@ def test_segments_start_at_the_hand_over_to_their_first_goal(wst, name):
         start = (seg.start.x, seg.start.y)
         # goal_radius before the previous subgoal, on the path, heading to it
         assert math.dist(start, prev) == pytest.approx(wst.goal_radius, abs=0.01)
-        assert seg.path[0] == pytest.approx(start) and tuple(seg.path[1]) == pytest.approx(prev)
+        # then the previous subgoal's vertex: the subgoal itself, or (the lift's) within the goal radius past it
+        assert seg.path[0] == pytest.approx(start) and math.dist(seg.path[1], prev) < wst.goal_radius
         assert abs(wrap_angle(math.atan2(prev[1] - start[1], prev[0] - start[0]) - seg.start.yaw)) < math.radians(10)
         assert tuple(seg.path[-1]) == pytest.approx(base.path[-1])
+
+
+def test_the_lift_turn_fits_where_its_goal_counts_as_reached(wst):
+    """Sc.2's lift subgoal lies 0.45 m past the turn spot on the door's axis, so that a chair entering on the
+    axis reaches it (0.5 m, Sec. 3.5.1) where the 180-degree turn fits with 0.10 m to spare; on the spot
+    itself it counted as reached 0.5 m short, where the turn does not fit at all (docs/decisions.md, "A lift
+    the chair can turn in")."""
+    import numpy as np
+
+    from wcrl.sim.simulator import WheelchairSim
+    from wcrl.sim.turn_window import turn_window
+
+    for name in ("sc2_from5", "combined_from11"):
+        seg = wst.scenario(name)
+        assert seg.start.x == pytest.approx(14.85, abs=0.01) and seg.start.y == pytest.approx(2.95)
+    sim = WheelchairSim(wst)
+    try:
+        heads = list(np.arange(-10, 184, 8.0)) + [184]
+        start = wst.scenario("sc2_from5").start
+        assert turn_window(sim, [start.x], [start.y], heads, crash_range=0.05, margin=0.10).all()
+        assert not turn_window(sim, [14.4], [2.95], heads, crash_range=0.05).any()  # 0.5 m short of the spot
+    finally:
+        sim.close()
 
 
 def test_sc1_round_trip_segments_follow_the_path_in_order(wst):

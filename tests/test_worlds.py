@@ -56,10 +56,29 @@ def test_render_with_trajectories_and_arena(worlds, tmp_path):
 
 
 def test_every_subgoal_lies_on_its_path(worlds):
+    """On a vertex of its reference path, except Sc.2's lift goal, which lies within the goal radius past the
+    turn spot's vertex (tests/test_segments.py)."""
+    off = []
     for world in worlds.values():
         for sc in world.scenarios:
             for g in sc.subgoals:
-                assert any(math.dist(g, p) < 1e-9 for p in sc.path), (world.name, sc.name, g)
+                d = min(math.dist(g, p) for p in sc.path)
+                assert d < world.goal_radius, (world.name, sc.name, g)
+                if d > 1e-9:
+                    off.append((world.name, sc.name, tuple(g)))
+    assert sorted(off) == [("wst_train", "combined", (15.35, 2.95)), ("wst_train", "sc2", (15.35, 2.95))]
+
+
+def test_a_path_that_misses_a_subgoal_is_refused_by_name():
+    data = {"name": "w", "bounds": [0, 0, 10, 10], "goal_radius": 0.5,
+            "scenarios": [{"name": "s", "start": {"x": 1, "y": 1, "yaw_deg": 0}, "subgoals": [[5, 1], [5, 5]],
+                           "path": [[1, 1], [5, 1], [5, 4.4]]}]}
+    from wcrl.sim.world import parse_world
+
+    with pytest.raises(ValueError, match=r"scenarios\[0\]\.path.*misses subgoals\[1\] = \[5(\.0)?, 5(\.0)?\]"):
+        parse_world(data)
+    data["scenarios"][0]["path"][-1] = [5, 4.6]  # 0.4 m short: within the goal radius, accepted
+    assert tuple(parse_world(data).scenarios[0].subgoals[1]) == (5.0, 5.0)
 
 
 # ---------------------------------------------------------------------------------------- arena

@@ -43,9 +43,12 @@ def segment_scenario(scenario, k: int, goal_radius: float):
     if len(path) < 2:
         raise KeyError(f"{scenario.name}_from{k}: {scenario.name!r} has no reference path to start the segment on")
     i = subgoal_vertices(path, scenario.subgoals)[k - 2]  # the vertex of subgoal k-1
+    goal = tuple(map(float, scenario.subgoals[k - 2]))
     arc = polyline_length(path[:i + 1])
-    s = max(0.0, arc - goal_radius)  # back along the path until the subgoal is goal_radius away (chord <= arc)
-    while s > 0.0 and math.dist(point_along(path, s)[:2], path[i]) < goal_radius:
+    # back along the path from the vertex until the subgoal is goal_radius away (chord <= arc); a subgoal
+    # off its vertex (the lift's, past the turn spot) is reached before the vertex
+    s = max(0.0, arc - max(0.0, goal_radius - math.dist(path[i], goal)))
+    while s > 0.0 and math.dist(point_along(path, s)[:2], goal) < goal_radius:
         s = max(0.0, s - 0.005)
     x, y, yaw = point_along(path, s)
     return Scenario(

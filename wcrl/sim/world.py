@@ -464,6 +464,7 @@ def _parse_world(ctx: "_Ctx", data: Any, source: str) -> World:
                 ctx.fail(where, f"stated incline {stated} does not match the geometry ({r.incline:.4f} = rise/run)")
         ramps.append(r)
 
+    goal_radius = ctx.number(data.get("goal_radius", 0.5), "goal_radius", positive=True)
     scenarios = []
     raw_sc = data["scenarios"]
     if not isinstance(raw_sc, list):
@@ -487,9 +488,10 @@ def _parse_world(ctx: "_Ctx", data: Any, source: str) -> World:
         for k, p in enumerate(path):
             if not (bounds[0] <= p[0] <= bounds[2] and bounds[1] <= p[1] <= bounds[3]):
                 ctx.fail(f"{where}.path[{k}]", f"{p} lies outside the world bounds {bounds}")
-        for k, g in enumerate(subgoals):
-            if not any(math.dist(g, p) < 1e-6 for p in path):
-                ctx.fail(where + ".path", f"the reference path must pass through every subgoal; it misses subgoals[{k}] = {list(g)}")
+        for k, g in enumerate(subgoals):  # on a vertex, or (a goal past a turn spot, e.g. the lift's) within reach of one
+            if not any(math.dist(g, p) < goal_radius for p in path):
+                ctx.fail(where + ".path", f"the reference path must pass through every subgoal or within the goal radius "
+                                          f"({goal_radius:g} m) of it at a vertex; it misses subgoals[{k}] = {list(g)}")
         train = d.get("train", True)
         if not isinstance(train, bool):
             ctx.fail(where + ".train", f"expected true or false, got {_short(train)}")
@@ -513,7 +515,7 @@ def _parse_world(ctx: "_Ctx", data: Any, source: str) -> World:
     return World(
         name=name, description=description, bounds=bounds, walls=tuple(walls),
         boxes=tuple(boxes), cylinders=tuple(cylinders), ramps=tuple(ramps), scenarios=tuple(scenarios),
-        goal_radius=ctx.number(data.get("goal_radius", 0.5), "goal_radius", positive=True),
+        goal_radius=goal_radius,
         max_steps=max_steps,
         procedural=_procedural(ctx, data["procedural"], "procedural") if data.get("procedural") else None,
         source=source, labels=labels,

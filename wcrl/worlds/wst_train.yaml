@@ -65,10 +65,13 @@ scenarios:
   # (y 2.95) 1.2 m before the door, straight in through its centre (13.8, 2.95) to the lift's centre
   # (14.9, 2.95), 180-degree turn in place (counter-clockwise: the short leg to (14.88, 3.03) sets the
   # direction), out through the door centre, turn in place at (11.6, 3.46) and straight south under the desk.
+  # The lift's subgoal (15.35, 2.95) lies 0.45 m past the turn spot, off the path: entering on the door's axis
+  # the chair reaches it (0.5 m) at x 14.85, where the turn fits with 0.10 m to spare; on the spot it counted as
+  # reached at x 14.4, where the turn does not fit (docs/decisions.md "A lift the chair can turn in").
   - name: sc2
     tasks: [7, 8, 9, 10, 11]
     start: {x: 6.55, y: 3.85, yaw_deg: 0}
-    subgoals: [[8.85, 5.2], [10.45, 5.8], [11.45, 3.4], [14.9, 2.95], [11.6, 1.2]]
+    subgoals: [[8.85, 5.2], [10.45, 5.8], [11.45, 3.4], [15.35, 2.95], [11.6, 1.2]]
     path: [[6.55, 3.85], [7.55, 3.85], [8.5, 3.85], [8.8, 3.78], [8.85, 5.2], [8.85, 6.7],
            [8.88, 6.91], [8.96, 7.1], [9.08, 7.27], [9.25, 7.39], [9.44, 7.47], [9.65, 7.5], [9.86, 7.47],
            [10.05, 7.39], [10.22, 7.27], [10.34, 7.1], [10.42, 6.91], [10.45, 6.7], [10.45, 5.8],
@@ -82,7 +85,7 @@ scenarios:
     tasks: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11]
     start: {x: 1.0, y: 0.75, yaw_deg: 0}
     subgoals: [[6.75, 3.0], [6.75, 5.4], [6.75, 12.6], [6.75, 17.9], [6.75, 12.9], [6.75, 5.7],
-               [8.85, 5.2], [10.45, 5.8], [11.45, 3.4], [14.9, 2.95], [11.6, 1.2]]
+               [8.85, 5.2], [10.45, 5.8], [11.45, 3.4], [15.35, 2.95], [11.6, 1.2]]
     path: [[1.0, 0.75], [5.5, 0.75], [6.4, 1.0], [6.75, 1.7], [6.75, 3.0], [6.75, 5.4], [6.75, 12.6],
            [6.75, 17.9], [6.75, 12.9], [6.75, 5.7], [6.7, 5.35], [6.58, 4.85], [6.5, 3.74], [6.7, 3.85],
            [7.55, 3.85], [8.5, 3.85], [8.8, 3.78], [8.85, 5.2], [8.85, 6.7],
