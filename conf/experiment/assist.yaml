@@ -17,7 +17,8 @@ defaults:
   - _self_
 
 train:
-  total_steps: 300000
+  total_steps: 500000   # issue 17: until the learning curve flattens (docs/results/chapter4.md)
+  keep_every: 50000     # checkpoints/step_<N>.pt: the curve's plateau is judged on them
 hydra:
   run:
     dir: outputs/train/assist_${algo.name}_${oc.select:user.name,user}/${now:%Y-%m-%d_%H-%M-%S}_seed${seed}
