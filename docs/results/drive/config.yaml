@@ -92,7 +92,6 @@ task:
   arena_clearance: 0.9
   eval_start_jitter: 0.0
   eval_yaw_jitter_deg: 0.0
-  action_repeat: 1
   reward:
     mode: autonomous
     l_d: 5.0
