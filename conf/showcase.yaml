@@ -4,7 +4,7 @@ defaults:
   - evaluate_shared
   - _self_
 
-assist: policies/uc_sac_laggy_wst/policy.pt   # UC-SAC (risk-aware) trained with the laggy user on the WST track; any checkpoint path
+assist: policies/uc_sac_laggy/policy.pt   # UC-SAC (risk-aware) trained with the laggy user in the procedural buildings; any checkpoint path
 user: laggy                               # the simulated user: optimal | shaky | laggy | twitchy
 episodes: 5
 hydra:
