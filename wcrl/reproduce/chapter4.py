@@ -70,7 +70,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from .common import ROOT, load_manifest
+from .common import ROOT, load_manifest, repo_relative
 from .stats import count, is_missing, mean_ci, mean_std, pct, pct_spread, rate_ci, wilson
 
 #: the thesis's Table 4.1-4.3 columns, the order of the reference tuples below (thesis data, not a
@@ -450,8 +450,7 @@ def claim_lines(cells, rows: dict[str, str], claims: tuple[Claim, ...]) -> str:
 
 
 def _repo_path(path: str) -> str:
-    p = Path(path).resolve()
-    return p.relative_to(ROOT).as_posix() if p.is_relative_to(ROOT) else str(p)
+    return repo_relative(path) or str(Path(path).resolve())
 
 
 def settings(checkpoint: str, args, user_model: str | None = None) -> dict:
@@ -471,6 +470,7 @@ def settings(checkpoint: str, args, user_model: str | None = None) -> dict:
 
 def run_cell(variant: str, user: str, checkpoint: str, args, cells: Path) -> dict:
     import numpy as np
+    from omegaconf import OmegaConf
 
     from ..config import compose
     from ..evaluate_shared import evaluate_user
@@ -480,8 +480,6 @@ def run_cell(variant: str, user: str, checkpoint: str, args, cells: Path) -> dic
     cfg = compose("evaluate_shared", [f"assist={checkpoint}", f"eval.episodes={args.episodes}",
                                       f"eval.num_envs={args.num_envs}", f"seed={args.seed}", "eval.draw_episodes=1"]
                   + ([f"eval.max_steps={max_steps}"] if max_steps else []))
-    from omegaconf import OmegaConf
-
     user_model = OmegaConf.select(cfg, "task.user_model.checkpoint")
     wanted = settings(checkpoint, args, None if user_model is None else str(user_model))
     if path.exists() and not args.force:

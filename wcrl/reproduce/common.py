@@ -14,6 +14,12 @@ MANIFEST = ROOT / "policies" / "manifest.yaml"
 RESULTS = ROOT / "docs" / "results"
 
 
+def repo_relative(path: str | Path) -> str | None:
+    """``path`` (resolved) relative to the repository root, as a POSIX string; None when it lies outside."""
+    p = Path(path).resolve()
+    return p.relative_to(ROOT).as_posix() if p.is_relative_to(ROOT) and p != ROOT else None
+
+
 def load_manifest(path: str | Path = MANIFEST) -> dict:
     """``policies/manifest.yaml``: variant name -> checkpoint path (relative to the repo root)."""
     return OmegaConf.to_container(OmegaConf.load(path), resolve=True)

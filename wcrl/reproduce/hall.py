@@ -17,7 +17,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .chapter3 import _evaluate, _seed_label, _slug, _write
-from .common import ROOT, crash_count, load_manifest
+from .common import ROOT, crash_count, load_manifest, repo_relative
 from .stats import frac_ci, pct, pct_spread, rate_ci
 
 WORLD = "empty_hall"
@@ -25,8 +25,7 @@ TARGET = 0.90
 
 
 def _shown(path) -> str:
-    p = Path(path).resolve()
-    return str(p.relative_to(ROOT)) if ROOT in p.parents else str(path)
+    return repo_relative(path) or str(path)
 
 
 def overall(summary: list[dict]) -> tuple[int, int]:
