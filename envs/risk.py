@@ -101,7 +101,7 @@ class Risk(Transform):
         layout: a ``RayLayout`` (its ``mounts`` are x, y, yaw in radians, e.g.
             ``env.sim.layouts["sonar"]``), or a sequence of ``(x, y, yaw_deg)`` mounts (degrees, as
             in ``default_sonar_layout``), or None for ``default_sonar_layout(RobotParams())``.
-        min_safety_range: metres (default 0.25, as ``RewardConfig.min_safety_range``).
+        min_safety_range: metres (default 0.10, as ``RewardConfig.min_safety_range``).
         reverse: the rule for v < 0, see the module docstring.
         range_key, action_key, out_key: the keys read and written.
     """
@@ -109,7 +109,7 @@ class Risk(Transform):
     def __init__(
         self,
         layout=None,
-        min_safety_range: float = 0.25,
+        min_safety_range: float = 0.10,
         reverse: str = "rear_side",
         range_key: str = "sonar",
         action_key: str = "user_action",

@@ -193,7 +193,7 @@ def test_risk_monotone():
     rv = [_risk(rk, _ranges(front=0.6), x, 0.0)[0].item() for x in s]
     rw = [_risk(rk, _ranges(right=0.6), 0.0, -x)[1].item() for x in s]
     assert all(a < b for a, b in zip(rv, rv[1:])) and all(a < b for a, b in zip(rw, rw[1:]))
-    assert math.isclose(rv[-1], math.exp(-(0.6 - 0.25) / 1.0), rel_tol=1e-5)
+    assert math.isclose(rv[-1], math.exp(-(0.6 - rk.min_safety_range) / 1.0), rel_tol=1e-5)
 
 
 def test_risk_turn_side():
@@ -212,7 +212,7 @@ def test_risk_turn_side():
 
 def test_risk_reverse_rules():
     front_wall = _ranges(front=0.1)
-    rear_wall = _ranges(rear=0.3)
+    rear_wall = _ranges(rear=0.15)
     rk = Risk()  # rear_side (default)
     assert _risk(rk, front_wall, -0.5, 0.0)[0] < 0.01  # a wall ahead does not matter when reversing
     assert _risk(rk, rear_wall, -0.5, 0.0)[0] > 0.8  # rear-most side sensors do

@@ -11,8 +11,11 @@ reward:
   mode: shared_control
   survival: 0.1
   l_p: -0.5
-  k: 5.0
-  min_safety_range: 0.25
+  k: 10.0                      # the chair centred in the track's 1 m corridor (0.18 m to the walls) at full
+                               #   speed earns > 0 per step (k 5 with 0.25 m: -0.41; docs/decisions.md
+                               #   "The shared-control reward's safety range")
+  min_safety_range: 0.10       # m, "collision imminent" (Sec. 4.3.3): between the crash range (0.05) and
+                               #   the 0.13 m a 0.9 m door leaves each side; also the risk's (Eq. 4.10-4.11)
   l_v: 0.2                     # crash_reward (-100) and the rest: autonomous.yaml's
 # The simulated user's clean command (Sec. 4.2): the frozen autonomous SAC policy, the Chapter 3
 # generalist (issue 17: it ties policies/sac_wst on the combined track, 0.545 of the goals sampled, and

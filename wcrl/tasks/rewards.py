@@ -45,8 +45,8 @@ class RewardConfig:
     # --- Eq. 4.13-4.14 (constants not given in the thesis)
     survival: float = 0.1  # t_r > 0
     l_p: float = -0.5  # < 0
-    k: float = 5.0  # proximity sharpness, 1/m
-    min_safety_range: float = 0.25  # m
+    k: float = 10.0  # proximity sharpness, 1/m (conf/task/shared_control.yaml says why)
+    min_safety_range: float = 0.10  # m, collision imminent: above crash_range, below a 0.9 m door's 0.13 m
     l_v: float = 0.2  # > 0, times the normalised forward speed
 
     @classmethod
