@@ -4,6 +4,7 @@ to 1 m), ``world=arena`` keeps the thesis's arena; and the risk-scale measuremen
 (``python -m wcrl.reproduce risk_scale``, :mod:`wcrl.reproduce.risk_scale`)."""
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -43,6 +44,27 @@ def test_passage_width_and_risk_stats():
     assert empty["steps"] == 0 and math.isnan(empty["r_w"]["p90"])
 
 
+def test_reward_stats_and_the_default_reward_in_a_1m_corridor():
+    """The reward half of ``risk_scale``, and the rule that set Eq. 4.14's constants: centred in a 1 m
+    corridor (0.18 m to each wall) at full speed the step reward is > 0; at a 0.9 m door (0.13 m) at rest
+    and at the crash range it is < 0 (docs/decisions.md "The shared-control reward's safety range")."""
+    from wcrl.config import compose
+    from wcrl.reproduce.risk_scale import reward_stats
+    from wcrl.tasks.rewards import RewardConfig, shared_control_reward
+
+    r = reward_stats(np.array([0.2, -0.1, 0.05, -0.3]))
+    assert r["reward_mean"] == pytest.approx(-0.0375) and r["reward_below_0"] == 0.5
+    assert math.isnan(reward_stats([])["reward_mean"])
+    c = compose("train", ["+experiment=assist", "user=laggy"]).task
+    cfg = RewardConfig.from_mapping(c.reward)
+    assert c.crash_range < cfg.min_safety_range < 0.13 and c.risk.min_safety_range == cfg.min_safety_range
+    assert shared_control_reward(0.18, 1.0, False, cfg) > 0
+    assert shared_control_reward(0.13, 0.0, False, cfg) < 0 and shared_control_reward(c.crash_range, 1.0, False, cfg) < 0
+    # the constants before: the 1 m corridor at full speed cost 0.41 a step
+    old = dataclasses.replace(cfg, min_safety_range=0.25, k=5.0)
+    assert shared_control_reward(0.18, 1.0, False, old) == pytest.approx(-0.410, abs=1e-3)
+
+
 @pytest.mark.slow
 def test_risk_scale_measures_a_short_rollout(tmp_path):
     from wcrl.reproduce.__main__ import main
@@ -58,6 +80,7 @@ def test_risk_scale_measures_a_short_rollout(tmp_path):
         assert everything["steps"] == 40 and everything["share"] == 1.0
         for s in m["subsets"].values():
             assert 0.0 <= s["share"] <= 1.0 and s["steps"] <= 40
+            assert s["steps"] == 0 or (-101 < s["reward_mean"] < 1 and 0.0 <= s["reward_below_0"] <= 1.0)
             for k in ("r_v", "r_w"):
                 vals = [s[k][q] for q in ("p10", "p50", "p90")]
                 assert all(math.isnan(v) for v in vals) if s["steps"] == 0 else all(0.0 <= v <= 1.0 for v in vals)

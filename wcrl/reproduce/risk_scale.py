@@ -13,7 +13,8 @@ left and right side sonar readings plus the chair's width) into :data:`SUBSETS`,
 user's command there (``risk`` = [r_v, r_w], the transform the agent is trained with,
 ``task.risk``) is summarised by :func:`wcrl.envs.risk.risk_scale_stats`: its p10 / p50 / p90 and
 the fraction of steps above 0.5 (where the UC-SAC loss keeps less than half of the KL to the user,
-Eq. 4.12). Writes ``<out>/risk_scale.md`` and ``risk_scale.json`` (default ``docs/results/ch4/``).
+Eq. 4.12), with the step reward of Eq. 4.13-4.14 there (``task.reward``: its mean and the share of
+steps below 0, the crash and stuck steps left out). Writes ``<out>/risk_scale.md`` and ``risk_scale.json`` (default ``docs/results/ch4/``).
 """
 from __future__ import annotations
 
@@ -26,7 +27,8 @@ import numpy as np
 
 from .common import RESULTS
 
-__all__ = ["WORLDS", "SCRIPTED", "SUBSETS", "USERS", "world_config", "measure", "risk_scale_table", "run_risk_scale", "add_parser"]
+__all__ = ["WORLDS", "SCRIPTED", "SUBSETS", "USERS", "world_config", "measure", "reward_stats", "risk_scale_table", "run_risk_scale",
+           "add_parser"]
 
 #: the worlds measured, as Hydra overrides of ``+experiment=assist``: the arena (Sec. 4.5.1, the thesis's
 #: training world); the Chapter 3 generator (the assistive default since issue 17), a new building every
@@ -98,6 +100,8 @@ def measure(cfg, steps: int, seed: int = 0, num_envs: int = 2, scripted: bool = 
     width = passage_width(td["sonar"].reshape(-1, td["sonar"].shape[-1]).numpy(), groups, mounts[:, 1])
     clearance = td["clearance"].reshape(-1).numpy()
     nxt = td["next"]
+    reward = nxt["reward"].reshape(-1).numpy()
+    ended = (nxt["terminated"].reshape(-1) | nxt["truncated"].reshape(-1)).numpy()
     out = {"steps": int(len(risk)), "episodes": int(nxt["done"].sum()), "crashes": int(nxt["crash"].sum()),
            "goals": int(nxt["goal_reached"].sum()), "subsets": {}}
     for label, below in SUBSETS:
@@ -105,8 +109,17 @@ def measure(cfg, steps: int, seed: int = 0, num_envs: int = 2, scripted: bool = 
         s = risk_scale_stats(risk[mask], THRESHOLD)
         s["share"] = float(mask.mean())
         s["clearance_p50"] = float(np.median(clearance[mask])) if mask.any() else math.nan
+        s.update(reward_stats(reward[mask & ~ended]))
         out["subsets"][label] = s
     return out
+
+
+def reward_stats(reward) -> dict:
+    """``{"reward_mean", "reward_below_0"}`` of the step rewards ``reward`` (NaN when empty)."""
+    r = np.asarray(reward, dtype=float).reshape(-1)
+    if not len(r):
+        return {"reward_mean": math.nan, "reward_below_0": math.nan}
+    return {"reward_mean": float(r.mean()), "reward_below_0": float((r < 0).mean())}
 
 
 def _f(x: float, fmt: str = ".2f") -> str:
@@ -116,7 +129,7 @@ def _f(x: float, fmt: str = ".2f") -> str:
 def risk_scale_table(results: dict, steps: int, num_envs: int, seed: int, overrides=()) -> str:
     """The Markdown of ``results`` ({world: {user: measure(...)}})."""
     lines = ["| world | user | states | steps (share) | r_v p10 / p50 / p90 | r_w p10 / p50 / p90 | r_v > 0.5 | r_w > 0.5 "
-             "| either > 0.5 | clearance p50 (m) |", "|---|---|---|---|---|---|---|---|---|---|"]
+             "| either > 0.5 | clearance p50 (m) | step reward mean | reward < 0 |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     eps = ["| world | user | steps | episodes ended | crashes | goals reached |", "|---|---|---|---|---|---|"]
     for world, by_user in results.items():
         for user, m in by_user.items():
@@ -125,7 +138,8 @@ def risk_scale_table(results: dict, steps: int, num_envs: int, seed: int, overri
                 pct = {k: " / ".join(_f(s[k][q]) for q in ("p10", "p50", "p90")) for k in ("r_v", "r_w")}
                 lines.append(f"| {world} | {user} | {label} | {s['steps']} ({s['share']:.1%}) | {pct['r_v']} | {pct['r_w']} "
                              f"| {_f(s['r_v']['above'], '.0%')} | {_f(s['r_w']['above'], '.0%')} "
-                             f"| {_f(s['any_above'], '.0%')} | {_f(s['clearance_p50'])} |")
+                             f"| {_f(s['any_above'], '.0%')} | {_f(s['clearance_p50'])} "
+                             f"| {_f(s.get('reward_mean', math.nan), '+.3f')} | {_f(s.get('reward_below_0', math.nan), '.0%')} |")
     per = math.ceil(steps / num_envs)
     head = (f"The simulated user alone (`task.user_model` with the user's noise, unassisted), {num_envs * per} steps per "
             f"world and user ({num_envs} chairs x {per}), seed {seed}; `risk` = [r_v, r_w] of Eq. 4.10-4.11 as the "
@@ -134,6 +148,7 @@ def risk_scale_table(results: dict, steps: int, num_envs: int, seed: int, overri
             "wst_train: the combined scenario from its start; wst_train_scripted: the same driven once to its end by "
             "the scripted path follower (`python -m wcrl.drive`: collision-free through the 0.9 m doors and 1 m "
             "corridors the user never reaches), the risk of its command; procedural: a new building every episode. "
+            "Step reward: Eq. 4.13-4.14 with `task.reward` (the steps that end an episode left out). "
             "`python -m wcrl.reproduce risk_scale`.")
     if overrides:
         head += " Overrides: " + " ".join(f"`{o}`" for o in overrides) + "."
