@@ -23,6 +23,21 @@ left, w < 0: right). Edge cases (the thesis leaves them open):
   the agent; this is what Eq. 4.10 with a negative v and clipping gives literally).
   With no side sensors ``"rear_side"`` falls back to ``"zero"``.
 
+``mode="footprint"`` (a variant, docs/decisions.md "A risk of what the command does"): the literal
+form is above 0.5 on 96-97 % of the user's steps on the track, because its scale is 1/v (a reading 1 m
+past the safety range still gives 0.37 at full speed), so Eq. 4.12 hands the track to an agent that
+does not know the goal. The footprint risk is the risk of what the command does: the chassis
+footprint's clearance to the readings' obstacle points under the user's command held for ``horizon``
+seconds (:class:`wcrl.safety.FootprintClearance`, the prediction of the Sec. 3.5.2 safety rule), over
+the points the command closes in on::
+
+    r = exp(-(c_min - minSafetyRange) / scale),  c_min = min over closing points and instants of d
+
+clipped to [0, 1], and 0 when the command closes in on no point below ``reach`` (driving along a
+corridor wall or through a door keeps its clearance). One value for both dimensions (r_v = r_w = r):
+it is the command as a whole that is safe or not. Zero intent gives 0; reversing is judged on the
+points the sonars see (none behind the chair).
+
 Sensor groups come from the mounts' yaw: front |yaw| < 75 deg, left yaw >= 75 deg, right
 yaw <= -75 deg (default layout, ``wcrl.sim.sensors.default_sonar_layout``: indices 0-4 front,
 5/7/9 left, 6/8/10 right, 9/10 the rear-most pair). NaN in an input raises ``ValueError`` naming
@@ -43,6 +58,7 @@ from .users import command_shape
 __all__ = ["Risk", "sensor_groups", "passage_width", "risk_scale_stats"]
 
 _REVERSE = ("rear_side", "zero", "max")
+_MODES = ("literal", "footprint")
 
 
 def sensor_groups(mounts_yaw_rad: np.ndarray, mounts_x: np.ndarray, side_deg: float = 75.0) -> dict[str, list[int]]:
@@ -102,8 +118,13 @@ class Risk(Transform):
             ``env.sim.layouts["sonar"]``), or a sequence of ``(x, y, yaw_deg)`` mounts (degrees, as
             in ``default_sonar_layout``), or None for ``default_sonar_layout(RobotParams())``.
         min_safety_range: metres (default 0.10, as ``RewardConfig.min_safety_range``).
-        reverse: the rule for v < 0, see the module docstring.
+        reverse: the rule for v < 0, see the module docstring (``mode="literal"``).
         range_key, action_key, out_key: the keys read and written.
+        mode: ``"literal"`` (Eq. 4.10-4.11) or ``"footprint"`` (the module docstring).
+        horizon, scale, reach: ``mode="footprint"``: the prediction horizon (s), the length scale of
+            the exponential (m) and the range below which a reading is an obstacle point (m).
+        v_max, w_max, robot: ``mode="footprint"``: the action scaling (m/s, rad/s) and the chassis
+            (``RobotParams``; default ``RobotParams()``).
     """
 
     def __init__(
@@ -115,8 +136,19 @@ class Risk(Transform):
         action_key: str = "user_action",
         out_key: str = "risk",
         side_deg: float = 75.0,
+        mode: str = "literal",
+        horizon: float = 0.5,
+        scale: float = 0.05,
+        reach: float = 1.5,
+        v_max: float | None = None,
+        w_max: float | None = None,
+        robot=None,
     ):
         super().__init__(in_keys=[range_key, action_key], out_keys=[out_key])
+        if mode not in _MODES:
+            raise ValueError(f"Risk mode must be one of {_MODES}, got {mode!r}")
+        if not (float(scale) > 0 and float(reach) > 0):
+            raise ValueError(f"Risk: scale and reach must be > 0, got {scale}, {reach}")
         if reverse not in _REVERSE:
             raise ValueError(f"Risk reverse must be one of {_REVERSE}, got {reverse!r}")
         if not float(min_safety_range) >= 0:
@@ -140,6 +172,16 @@ class Risk(Transform):
         self.reverse = reverse if (reverse != "rear_side" or self.groups["rear"]) else "zero"
         for name in ("front", "left", "right", "rear"):
             self.register_buffer(f"_idx_{name}", torch.tensor(self.groups[name], dtype=torch.long))
+        self.mode, self.scale, self.reach = mode, float(scale), float(reach)
+        self.footprint = None
+        if mode == "footprint":
+            from wcrl.safety import FootprintClearance
+            from wcrl.sim.robot import RobotParams
+
+            if v_max is None or w_max is None:
+                raise ValueError("Risk mode 'footprint' needs v_max and w_max (the action scaling)")
+            mounts = np.column_stack([m[:, 0], m[:, 1], yaw])  # yaw in radians either way
+            self.footprint = FootprintClearance(mounts, v_max, w_max, robot or RobotParams(), horizon)
 
     @staticmethod
     def _min(r: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
@@ -163,6 +205,8 @@ class Risk(Transform):
         if ranges.shape[-1] != self.n_readings:
             raise ValueError(f"{rk!r} has {ranges.shape[-1]} readings, the layout {self.n_readings}")
         ranges = ranges.to(torch.float32)
+        if self.footprint is not None:
+            return self._footprint_risk(ranges, action.to(torch.float32).clamp(-1, 1))
         v, w = action[..., 0].to(torch.float32).clamp(-1, 1), action[..., 1].to(torch.float32).clamp(-1, 1)
         front = self._min(ranges, self._idx_front)
         r_v = self._exp_risk(front, v)
@@ -177,6 +221,14 @@ class Risk(Transform):
         side = torch.where(w > 0, left, right)
         r_w = self._exp_risk(side, w.abs())
         return torch.stack([r_v, r_w], -1)
+
+    def _footprint_risk(self, ranges: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """``mode="footprint"``: exp(-(c_min - minSafetyRange) / scale) over the closing points, for both dimensions."""
+        d0, d, close = self.footprint(action, ranges, self.reach)
+        closing = (d < d0.unsqueeze(-1) - 1e-4) & close.unsqueeze(-1)
+        c_min = torch.where(closing, d, torch.full_like(d, math.inf)).flatten(-2).amin(-1)
+        r = torch.exp(-(c_min - self.min_safety_range) / self.scale).clamp(0.0, 1.0)  # exp(-inf) = 0: nothing closes in
+        return torch.stack([r, r], -1)
 
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
         rk, ak = self.in_keys

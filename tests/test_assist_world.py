@@ -86,3 +86,25 @@ def test_risk_scale_measures_a_short_rollout(tmp_path):
                 assert all(math.isnan(v) for v in vals) if s["steps"] == 0 else all(0.0 <= v <= 1.0 for v in vals)
     text = (tmp_path / "risk_scale.md").read_text()
     assert "| wst_train | laggy | passage < 1.2 m |" in text and (tmp_path / "risk_scale.json").is_file()
+
+
+def test_the_footprint_risk_is_one_config_choice():
+    """``task.risk.mode=footprint`` builds the shared-control env with the footprint risk (the action
+    scaling and the chassis from the env's robot), the same 17-value observation."""
+    import torch
+
+    from wcrl.envs.factory import make_env
+    from wcrl.envs.risk import Risk
+    from wcrl.envs.shared_control import _transforms
+
+    cfg = compose("train", ["+experiment=assist", "user=laggy", "task.risk.mode=footprint"])
+    env = make_env(cfg, seed=0, num_envs=None)
+    try:
+        risk = next(t for t in _transforms(env.transform) if isinstance(t, Risk))
+        assert risk.mode == "footprint" and risk.footprint.v_max == pytest.approx(cfg.robot.max_linear_speed)
+        td = env.rollout(5, break_when_any_done=False)
+        r = td["next", "risk"]
+        assert r.shape[-1] == 2 and torch.equal(r[..., 0], r[..., 1]) and ((r >= 0) & (r <= 1)).all()
+        assert td["next", "observation"].shape[-1] == 17
+    finally:
+        env.close()

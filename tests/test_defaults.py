@@ -140,7 +140,7 @@ def test_prior_and_risk_mirror_the_shared_control_task():
     risk = dict(shared["risk"])
     assert risk.pop("enabled") is True  # a switch of the config (Risk or ZeroRisk), not a Risk argument
     risk["min_safety_range"] = shared["reward"]["min_safety_range"]  # ${task.reward.min_safety_range}
-    _mirror(_params(Risk, ("layout", "range_key", "action_key", "out_key")), risk, "task.risk")
+    _mirror(_params(Risk, ("layout", "range_key", "action_key", "out_key", "v_max", "w_max", "robot")), risk, "task.risk")
 
 
 def test_the_default_users_of_the_shared_evaluation_are_the_thesis_columns():

@@ -280,3 +280,31 @@ def test_integration_batched_env():
         env.reset(td)
     finally:
         env.close()
+
+
+def test_footprint_risk_judges_what_the_command_does():
+    """mode=footprint (docs/decisions.md "A risk of what the command does"): driving straight along a 1 m
+    corridor or through a 0.9 m door keeps the clearance (risk 0) though every literal risk there is
+    high; turning into the wall, or driving at a wall ahead, closes in (risk high); zero intent is 0."""
+    from wcrl.sim.robot import RobotParams
+
+    robot = RobotParams()
+    rk = Risk(mode="footprint", v_max=robot.max_linear_speed, w_max=robot.max_angular_speed)
+    lit = Risk()
+    corridor = _ranges(left=0.18, right=0.18)  # the chair centred in a 1 m corridor
+    door = _ranges(left=0.13, right=0.13)  # ... and in a 0.9 m door
+    for ranges in (corridor, door):
+        assert torch.equal(_risk(rk, ranges, 1.0, 0.0), torch.zeros(2))  # straight on: nothing closes in
+        assert _risk(lit, ranges, 1.0, 0.5)[1] > 0.5  # the literal risk of a turn there is high
+        assert _risk(rk, ranges, 0.3, 1.0)[0] > 0.5  # a sharp turn swings the chassis into the wall
+        r = _risk(rk, ranges, 0.3, 1.0)
+        assert r[0] == r[1]  # one risk for the command as a whole
+    wall_ahead = _ranges(front=0.3)
+    assert _risk(rk, wall_ahead, 1.0, 0.0)[0] > 0.5 and _risk(rk, wall_ahead, 0.2, 0.0)[0] < _risk(rk, wall_ahead, 1.0, 0.0)[0]
+    assert torch.equal(_risk(rk, wall_ahead, 0.0, 0.0), torch.zeros(2))
+    assert torch.equal(_risk(rk, _ranges(), 1.0, 1.0), torch.zeros(2))  # open space
+    assert _risk(rk, wall_ahead, -0.5, 0.0)[0] == 0  # backing away from it
+    with pytest.raises(ValueError, match="v_max"):
+        Risk(mode="footprint")
+    with pytest.raises(ValueError, match="mode"):
+        Risk(mode="nearest")

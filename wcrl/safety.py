@@ -40,6 +40,57 @@ from .sim.robot import RobotParams
 from .sim.sensors import RayLayout
 
 
+class FootprintClearance(torch.nn.Module):
+    """The chassis footprint's clearance to the obstacle points of range readings, now and under a
+    command held for ``horizon`` seconds (exact unicycle arcs at ``steps`` instants): the prediction of
+    :class:`SafetyFilter` (Sec. 3.5.2) and of the footprint risk (``wcrl.envs.risk``, ``mode=footprint``).
+
+    Each reading below ``reach`` is an obstacle point at the centre of its cone (the DLAFF convention of
+    Sec. 4.5.2); the footprint is the ``robot.length`` x ``robot.width`` rectangle, ``rear_overhang``
+    behind the axle. Commands are normalised (``v_max``, ``w_max`` scale them)."""
+
+    def __init__(self, layout, v_max: float, w_max: float, robot: RobotParams | None = None, horizon: float = 0.5,
+                 steps: int = 5):
+        super().__init__()
+        if not (horizon > 0 and steps >= 1):
+            raise ValueError(f"footprint prediction: need horizon > 0 and steps >= 1, got {horizon}, {steps}")
+        robot = robot or RobotParams()
+        m = np.asarray(layout.mounts if hasattr(layout, "mounts") else layout, dtype=np.float32).reshape(-1, 3)
+        for name, arr in (("_xs", m[:, 0]), ("_ys", m[:, 1]), ("_cos", np.cos(m[:, 2])), ("_sin", np.sin(m[:, 2]))):
+            self.register_buffer(name, torch.as_tensor(np.ascontiguousarray(arr), dtype=torch.float32))
+        self.register_buffer("_t", torch.linspace(horizon / steps, horizon, steps))
+        self.box = (-robot.rear_overhang, robot.length - robot.rear_overhang, -robot.width / 2, robot.width / 2)
+        self.v_max, self.w_max = float(v_max), float(w_max)
+
+    def _footprint_distance(self, px: torch.Tensor, py: torch.Tensor) -> torch.Tensor:
+        x0, x1, y0, y1 = self.box
+        dx = torch.clamp(torch.maximum(x0 - px, px - x1), min=0.0)
+        dy = torch.clamp(torch.maximum(y0 - py, py - y1), min=0.0)
+        return torch.hypot(dx, dy)
+
+    def forward(self, action: torch.Tensor, ranges: torch.Tensor, reach: float):
+        """``(d0 [..., n], d [..., n, k], close [..., n])``: each reading's point's clearance now, at the
+        ``k`` instants of the horizon, and whether the reading is below ``reach``."""
+        close = ranges < reach
+        r = ranges.clamp(max=reach)
+        px = self._xs + r * self._cos  # obstacle points in the chassis frame, [..., n]
+        py = self._ys + r * self._sin
+        d0 = self._footprint_distance(px, py)
+        v = action[..., :1] * self.v_max  # [..., 1]
+        w = action[..., 1:2] * self.w_max
+        t = self._t  # [k]
+        th = w.unsqueeze(-1) * t  # [..., 1, k]
+        small = w.abs().unsqueeze(-1) < 1e-6
+        w_safe = torch.where(small, torch.ones_like(w.unsqueeze(-1)), w.unsqueeze(-1))
+        vv = v.unsqueeze(-1)
+        x = torch.where(small, vv * t, vv / w_safe * torch.sin(th))
+        y = torch.where(small, torch.zeros_like(th), vv / w_safe * (1 - torch.cos(th)))
+        c, s = torch.cos(th), torch.sin(th)
+        qx, qy = px.unsqueeze(-1) - x, py.unsqueeze(-1) - y  # [..., n, k]
+        lx, ly = c * qx + s * qy, -s * qx + c * qy  # into the predicted chassis frame
+        return d0, self._footprint_distance(lx, ly), close
+
+
 class SafetyFilter(TensorDictModuleBase):
     """Zero (or resample) the ``action`` when it closes in on a range reading below ``threshold``.
 
@@ -70,41 +121,15 @@ class SafetyFilter(TensorDictModuleBase):
         self.resamples = int(resamples)
         self.in_keys = ([*policy.in_keys] if policy is not None else ["action"]) + [range_key]
         self.out_keys = ["action", "safety_stop"]
-        m = np.asarray(layout.mounts, dtype=np.float32)
-        for name, arr in (("_xs", m[:, 0]), ("_ys", m[:, 1]), ("_cos", np.cos(m[:, 2])), ("_sin", np.sin(m[:, 2]))):
-            self.register_buffer(name, torch.as_tensor(np.ascontiguousarray(arr), dtype=torch.float32))
-        self.register_buffer("_t", torch.linspace(horizon / steps, horizon, steps))
-        self.box = (-robot.rear_overhang, robot.length - robot.rear_overhang, -robot.width / 2, robot.width / 2)
+        self.clearance = FootprintClearance(layout, v_max, w_max, robot, horizon, steps)
+        self.box = self.clearance.box
         self.v_max, self.w_max, self.threshold, self.range_key = v_max, w_max, threshold, range_key
         self.stop_clearance = float(stop_clearance)
-
-    def _footprint_distance(self, px: torch.Tensor, py: torch.Tensor) -> torch.Tensor:
-        x0, x1, y0, y1 = self.box
-        dx = torch.clamp(torch.maximum(x0 - px, px - x1), min=0.0)
-        dy = torch.clamp(torch.maximum(y0 - py, py - y1), min=0.0)
-        return torch.hypot(dx, dy)
 
     def unsafe(self, action: torch.Tensor, ranges: torch.Tensor) -> torch.Tensor:
         """Whether ``action`` takes the footprint closer than ``stop_clearance`` to a close reading's
         obstacle point, and closer than it is now, within the horizon (bool [..., 1])."""
-        close = ranges < self.threshold  # [..., n]
-        r = ranges.clamp(max=self.threshold)
-        px = self._xs + r * self._cos  # obstacle points in the chassis frame, [..., n]
-        py = self._ys + r * self._sin
-        d0 = self._footprint_distance(px, py)
-        v = action[..., :1] * self.v_max  # [..., 1]
-        w = action[..., 1:2] * self.w_max
-        t = self._t  # [k]
-        th = w.unsqueeze(-1) * t  # [..., 1, k]
-        small = w.abs().unsqueeze(-1) < 1e-6
-        w_safe = torch.where(small, torch.ones_like(w.unsqueeze(-1)), w.unsqueeze(-1))
-        vv = v.unsqueeze(-1)
-        x = torch.where(small, vv * t, vv / w_safe * torch.sin(th))
-        y = torch.where(small, torch.zeros_like(th), vv / w_safe * (1 - torch.cos(th)))
-        c, s = torch.cos(th), torch.sin(th)
-        qx, qy = px.unsqueeze(-1) - x, py.unsqueeze(-1) - y  # [..., n, k]
-        lx, ly = c * qx + s * qy, -s * qx + c * qy  # into the predicted chassis frame
-        d = self._footprint_distance(lx, ly)
+        d0, d, close = self.clearance(action, ranges, self.threshold)
         bad = (d < self.stop_clearance) & (d < d0.unsqueeze(-1) - 1e-4) & close.unsqueeze(-1)
         return bad.flatten(-2).any(-1, keepdim=True)
 

@@ -33,11 +33,17 @@ prior:
   min_scale: 0.05             # window: the fitted std is at least this
 # State risk of the user's command (Sec. 4.3.3, Eq. 4.10-4.11): reverse = rear_side | zero | max
 # (envs/risk.py); enabled: false writes risk = 0 (the no-risk ablation of Fig. 4.7).
+# mode: literal (Eq. 4.10-4.11) | footprint (the variant: how close the command takes the chassis
+# footprint to what the sonars see, within horizon s; docs/decisions.md "A risk of what the command does")
 risk:
   min_safety_range: ${task.reward.min_safety_range}
   reverse: rear_side
   side_deg: 75.0               # sonars at |bearing| >= this count as side sonars (envs/risk.py)
   enabled: true
+  mode: literal
+  horizon: 0.5                 # footprint: s the command is held for
+  scale: 0.05                  # footprint: m, r = exp(-(c_min - min_safety_range) / scale)
+  reach: 1.5                   # footprint: m, readings below this are obstacle points
 # The shared-control agent's 17 normalised values (Sec. 4.4): 11 sonars, v and w from odometry, the
 # user's (noisy) command, its risk. No IMU and no goal: the agent never sees the user's goal.
 observation:

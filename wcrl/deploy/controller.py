@@ -230,7 +230,7 @@ class DeploymentController:
         from wcrl.envs.shared_control import risk_options
 
         kw = risk_options({"risk": dict(risk or {})})  # the training env's reading of task.risk
-        self.risk = None if kw is None else Risk(layout, **kw)
+        self.risk = None if kw is None else Risk(layout, v_max=self.v_max, w_max=self.w_max, **kw)
         from wcrl.safety import SafetyFilter
 
         self.safety = None
