@@ -60,6 +60,8 @@ def test_variant_of_a_run_from_its_config(tmp_path):
         "dr": (("randomization=sim2real",), "uc_sac_laggy_dr"),
         "norisk_wst": (("algo.loss.risk_discount=false", "world=wst_train"), "uc_sac_laggy_norisk_wst"),
         "riskoff": (("task.risk.enabled=false",), "uc_sac_laggy_riskoff"),
+        "footprint": (("task.risk.mode=footprint",), "uc_sac_laggy_footprint"),
+        "norisk_footprint": (("algo.loss.risk_discount=false", "task.risk.mode=footprint"), "uc_sac_laggy_norisk_footprint"),
     }
     for name, (ov, _) in expected.items():
         _run(tmp_path, name, _config(*ASSIST, *ov))
@@ -166,7 +168,7 @@ def test_table4_from_pools_seeds_marks_missing_and_judges_the_claims(tmp_path, m
     none_row = next(line for line in texts["table4_2"].splitlines() if line.startswith("| no assistance |"))
     assert "seeds" not in none_row and Path("out/cells/none__laggy.json").is_file()  # built in: one cell, no seeds
     assert ("Missing (not in the folder; --shipped-fallback evaluates the shipped ones): sac_agreeability_laggy, "
-            "sac_agreeability_laggy_wst, uc_sac_laggy_wst.") in Path("out/table4_2.md").read_text()
+            "sac_agreeability_laggy_wst, uc_sac_laggy_wst, uc_sac_laggy_footprint.") in Path("out/table4_2.md").read_text()
 
     pol = tmp_path / "shipped"
     pol.mkdir()

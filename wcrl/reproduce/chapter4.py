@@ -109,14 +109,18 @@ TABLES = {
     "table4_1": {"none": "none", "shaky": "uc_sac_shaky", "laggy": "uc_sac_laggy", "twitchy": "uc_sac_twitchy",
                  # variants of the laggy model (not in the thesis's table)
                  "laggy, no risk discount": "uc_sac_laggy_norisk", "laggy, trained on WST": "uc_sac_laggy_wst",
-                 "laggy, no risk discount, trained on WST": "uc_sac_laggy_norisk_wst"},
+                 "laggy, no risk discount, trained on WST": "uc_sac_laggy_norisk_wst",
+                 "laggy, footprint risk": "uc_sac_laggy_footprint"},  # task.risk.mode=footprint
     "table4_2": {"no assistance": "none", "original SAC + agreeability": "sac_agreeability_laggy",
                  "user-compliant SAC": "uc_sac_laggy",
                  # the same two trained on the WST track itself instead of the arena (not the thesis's protocol)
                  "original SAC + agreeability (trained on WST)": "sac_agreeability_laggy_wst",
-                 "user-compliant SAC (trained on WST)": "uc_sac_laggy_wst"},
+                 "user-compliant SAC (trained on WST)": "uc_sac_laggy_wst",
+                 "user-compliant SAC, footprint risk": "uc_sac_laggy_footprint"},
     "fig4_7": {"risk-aware": "uc_sac_laggy", "no risk": "uc_sac_laggy_norisk"},
     "fig4_7_wst": {"risk-aware": "uc_sac_laggy_wst", "no risk": "uc_sac_laggy_norisk_wst"},  # both trained on WST
+    # the footprint risk (task.risk.mode=footprint, docs/decisions.md) against the same no-risk ablation
+    "fig4_7_footprint": {"risk-aware": "uc_sac_laggy_footprint", "no risk": "uc_sac_laggy_norisk"},
     "table4_3": {"no assistance": "none", "user-compliant SAC": "uc_sac_laggy", "DLAFF (sonar)": "dlaff_sonar",
                  "DLAFF (LiDAR)": "dlaff_lidar"},
 }
@@ -145,14 +149,18 @@ CLAIMS = {
                  Claim("user-compliant SAC crashes less than no assistance", "user-compliant SAC", "no assistance",
                        "crash_rate"),
                  Claim("user-compliant SAC reaches more goals than original SAC + agreeability", "user-compliant SAC",
-                       "original SAC + agreeability", "success_rate")),
+                       "original SAC + agreeability", "success_rate"),
+                 Claim("user-compliant SAC with the footprint risk reaches more goals than no assistance",
+                       "user-compliant SAC, footprint risk", "no assistance", "success_rate"),
+                 Claim("user-compliant SAC with the footprint risk crashes less than no assistance",
+                       "user-compliant SAC, footprint risk", "no assistance", "crash_rate")),
     "table4_3": tuple(Claim(f"user-compliant SAC reaches more goals than {d} with the noisy users", "user-compliant SAC", d,
                             "success_rate", users=NOISY) for d in ("DLAFF (sonar)", "DLAFF (LiDAR)")),
     "fig4_7": (Claim("risk awareness: more than 5 points more success", "risk-aware", "no risk", "success_rate", 0.05),
                Claim("risk awareness: a lower crash rate", "risk-aware", "no risk", "crash_rate"),
                Claim("risk awareness: more clearance", "risk-aware", "no risk", "clearance_m")),
 }
-CLAIMS["fig4_7_wst"] = CLAIMS["fig4_7"]
+CLAIMS["fig4_7_wst"] = CLAIMS["fig4_7_footprint"] = CLAIMS["fig4_7"]
 LOWER_IS_BETTER = ("crash_rate",)
 RULE = ("Claims, judged per user from the 95 % intervals (pooled over the seeds): **held** = the claimed-better row's "
         "interval lies wholly beyond the other's, the seed means differ by more than the claim's margin and the seeds' "

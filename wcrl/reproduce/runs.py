@@ -181,7 +181,8 @@ def shared_control_variant(run: Run) -> str | None:
     """The Chapter 4 variant of a run, as ``policies/manifest.yaml`` names it, or None (not a
     shared-control run): ``<algo>_<user>`` (``algo.name``: uc_sac | sac_agreeability; ``user.name``),
     then ``_norisk`` (``algo.loss.risk_discount`` false: the Fig. 4.7 ablation) or ``_riskoff``
-    (``task.risk.enabled`` false: risk 0 in the observation as well, a variant of no table), ``_dr``
+    (``task.risk.enabled`` false: risk 0 in the observation as well, a variant of no table), ``_<mode>``
+    for a ``task.risk.mode`` other than ``literal`` (``_footprint``), ``_dr``
     (:func:`randomized`) and the training world: none for :data:`ASSIST_WORLD` (the world
     ``+experiment=assist`` trains in), ``_wst`` for wst_train, ``_<world>`` for any other (``_arena``:
     the thesis's arena, the world of the shipped ``policies/uc_sac_*`` models without a suffix, so
@@ -195,6 +196,9 @@ def shared_control_variant(run: Run) -> str | None:
         name += "_riskoff"
     elif _off(cfg, "algo.loss.risk_discount"):
         name += "_norisk"
+    mode = _select(cfg, "task.risk.mode") or "literal"
+    if mode != "literal" and not _off(cfg, "task.risk.enabled"):
+        name += f"_{mode}"
     if randomized(cfg):
         name += "_dr"
     world = _select(cfg, "world.name") or run.choice("world") or ASSIST_WORLD
