@@ -161,6 +161,10 @@ def test_table4_from_pools_seeds_marks_missing_and_judges_the_claims(tmp_path, m
     assert len(calls) == 13 and json.loads(cell.read_text())["settings"]["user_model"] == "policies/generalist/policy.pt"
     main([*args[:4], "5", *args[5:], "--variants", "uc_sac_laggy_norisk"])
     assert len(calls) == 17  # other settings: rerun
+    main([*args[:4], "7", *args[5:], "--variants", "uc_sac_laggy_norisk", "--users", "laggy"])
+    assert len(calls) == 18 and calls[-1][1] == "laggy"  # --users: only that column's cell
+    with pytest.raises(SystemExit, match="--users"):
+        main([*args, "--only", "fig4_7", "--users", "wobbly"])
 
     texts = main([*args, "--only", "table4_2"])
     row = next(line for line in texts["table4_2"].splitlines() if line.startswith("| original SAC + agreeability |"))

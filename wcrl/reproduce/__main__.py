@@ -84,6 +84,9 @@ def parser() -> argparse.ArgumentParser:
                    help="a folder of assistive training runs (python -m wcrl.train -m +experiment=assist ... writes "
                         "multirun/train/<algo>/<date>/) or one run dir: every seed of every variant is evaluated, the "
                         "rates pooled over the seeds with their spread")
+    p.add_argument("--users", default=None,
+                   help="with --from: evaluate only these users' cells of the runs, e.g. laggy (default: all four; the "
+                        "others show 'not run' unless cached)")
     p.add_argument("--shipped-fallback", action="store_true",
                    help="with --from: a variant the folder lacks is evaluated from its policies/manifest.yaml checkpoint "
                         "(default: its rows are marked missing)")

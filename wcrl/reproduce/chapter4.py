@@ -532,11 +532,21 @@ def run_shipped(variant: str, manifest: dict, args, cells: Path) -> None:
         prov.write_text(json.dumps(p, indent=2))
 
 
+def users_of(args) -> tuple:
+    """The users ``--users`` names (default: every column, :data:`USERS`); an unknown one is refused."""
+    users = tuple(u.strip() for u in (getattr(args, "users", None) or ",".join(USERS)).split(",") if u.strip())
+    unknown = [u for u in users if u not in USERS]
+    if unknown or not users:
+        raise SystemExit(f"--users: one or more of {list(USERS)}, got {getattr(args, 'users', None)!r}")
+    return users
+
+
 def run_from(args, variants: list[str], out: Path, manifest: dict) -> tuple[dict, str]:
     """``--from``: ``({variant: the cells folder of each of its runs, or one folder}, note)``. Every run
     of a wanted variant is evaluated into ``<out>/runs/<its path>/cells`` (:func:`wcrl.reproduce.runs.cache_key`);
     the built-in variants, and with ``--shipped-fallback`` the shipped checkpoint of a variant the
-    folder lacks, into ``<out>/cells``; the other variants it lacks get no folder (``missing``)."""
+    folder lacks, into ``<out>/cells``; the other variants it lacks get no folder (``missing``). With
+    ``--users`` only those users' cells of the runs are evaluated (the others show ``not run`` unless cached)."""
     from .runs import cache_key, discover, group, shared_control_variant
 
     groups, skipped = group(discover(args.from_), shared_control_variant, other="not a shared-control run (Chapter 3)")
@@ -546,7 +556,7 @@ def run_from(args, variants: list[str], out: Path, manifest: dict) -> tuple[dict
         if v in groups:
             cells[v] = [out / "runs" / cache_key(r) / "cells" for r in groups[v]]
             for r, folder in zip(groups[v], cells[v]):
-                for u in USERS:
+                for u in users_of(args):
                     run_cell(v, u, str(r.checkpoint), args, folder)
         elif v in BUILTIN or (args.shipped_fallback and v in manifest):
             run_shipped(v, manifest, args, out / "cells")
