@@ -14,3 +14,4 @@ uc_sac_laggy_norisk_wst: policies/uc_sac_laggy_norisk_wst/policy.pt
 lidar: policies/sac_lidar_wst/policy.pt
 generalist: policies/generalist/policy.pt
 sac_wst: policies/sac_wst/policy.pt
+uc_sac_laggy_footprint: policies/uc_sac_laggy_footprint/policy.pt
