@@ -4,7 +4,7 @@ defaults:
   - evaluate_shared
   - _self_
 
-assist: policies/uc_sac_laggy/policy.pt   # UC-SAC (risk-aware) trained with the laggy user in the procedural buildings; any checkpoint path
+assist: policies/uc_sac_laggy_footprint/policy.pt   # UC-SAC with the footprint risk (docs/decisions.md), laggy user, procedural buildings; any checkpoint path
 user: laggy                               # the simulated user: optimal | shaky | laggy | twitchy
 episodes: 5
 hydra:

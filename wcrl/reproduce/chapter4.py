@@ -618,7 +618,8 @@ def run_table4(args) -> dict:
         texts[name] += claim_lines(cells, rows, CLAIMS[name])
     summaries = {(v, u): cell(cells, v, u) for v in variants for u in USERS}
     counts_ = sorted({int(c["episodes"]) for c in summaries.values() if c})
-    per_variant = ", ".join(f"{v} {summaries[v, USERS[0]]['episodes']}" for v in variants if summaries[v, USERS[0]])
+    first = {v: next((summaries[v, u] for u in USERS if summaries[v, u]), None) for v in variants}  # any user's cell
+    per_variant = ", ".join(f"{v} {first[v]['episodes']}" for v in variants if first[v])
     header = (f"{'-'.join(map(str, [counts_[0], counts_[-1]] if len(counts_) > 1 else counts_))} episodes per cell "
               f"({per_variant}) on the combined WST scenario (11 goals), seed {args.seed}; "
               f"wcrl's numbers, the thesis's in round brackets. {NOTE}" + (f" {from_note}" if from_note else "") + "\n\n")
