@@ -224,9 +224,7 @@ class Risk(Transform):
 
     def _footprint_risk(self, ranges: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """``mode="footprint"``: exp(-(c_min - minSafetyRange) / scale) over the closing points, for both dimensions."""
-        d0, d, close = self.footprint(action, ranges, self.reach)
-        closing = (d < d0.unsqueeze(-1) - 1e-4) & close.unsqueeze(-1)
-        c_min = torch.where(closing, d, torch.full_like(d, math.inf)).flatten(-2).amin(-1)
+        c_min = self.footprint.closing(action, ranges, self.reach).flatten(-2).amin(-1)
         r = torch.exp(-(c_min - self.min_safety_range) / self.scale).clamp(0.0, 1.0)  # exp(-inf) = 0: nothing closes in
         return torch.stack([r, r], -1)
 

@@ -158,12 +158,15 @@ def risk_options(task: Mapping) -> dict | None:
     return kw
 
 
-def make_risk(task: Mapping, layout, v_max: float | None = None, w_max: float | None = None, robot=None) -> Transform:
+def make_risk(task: Mapping, layout, robot=None) -> Transform:
     """The risk transform of ``task.risk`` (Eq. 4.10-4.11, or ``mode: footprint``, which needs the
-    action scaling ``v_max``/``w_max`` and the ``robot``) over the sonar ``layout``; ``ZeroRisk`` with
+    ``robot``: its footprint and action scaling) over the sonar ``layout``; ``ZeroRisk`` with
     ``enabled: false`` (the no-risk ablation)."""
     kw = risk_options(task)
-    return ZeroRisk() if kw is None else Risk(layout, v_max=v_max, w_max=w_max, robot=robot, **kw)
+    if kw is None:
+        return ZeroRisk()
+    speeds = {} if robot is None else {"v_max": robot.max_linear_speed, "w_max": robot.max_angular_speed}
+    return Risk(layout, robot=robot, **speeds, **kw)
 
 
 def make_prior(task: Mapping) -> UserPrior:
@@ -188,8 +191,7 @@ def make_shared_control_env(cfg: Mapping, base, seed: int | None = None) -> Shar
                           seed=derive_seed(env_seed, *AUTONOMOUS_USER_TAG))
     user.seed_tag = AUTONOMOUS_USER_TAG
     noise = make_user_noise(user_cfg, env_seed)
-    risk = make_risk(task, base.sim.layouts["sonar"], base.sim.robot.max_linear_speed, base.sim.robot.max_angular_speed,
-                     base.sim.robot)
+    risk = make_risk(task, base.sim.layouts["sonar"], base.sim.robot)
     prior = make_prior(task)
     entries = task.get("observation")
     if not entries:
@@ -218,8 +220,7 @@ def make_person_shared_control_env(cfg: Mapping, base, command: Transform) -> Sh
     if "sonar" not in base.sim.layouts:
         raise ValueError(f"shared control needs the sonar range sensors (sensors=sonar); this env has {sorted(base.sim.layouts)}")
     task = cfg.get("task", {}) or {}
-    risk = make_risk(task, base.sim.layouts["sonar"], base.sim.robot.max_linear_speed, base.sim.robot.max_angular_speed,
-                     base.sim.robot)
+    risk = make_risk(task, base.sim.layouts["sonar"], base.sim.robot)
     entries = task.get("observation")
     if not entries:
         raise ValueError("config task.observation is empty: list the shared-control observation entries")

@@ -30,6 +30,8 @@ default keeps the mean action and samples only to get out of a stop (docs/decisi
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import torch
 from tensordict import TensorDictBase
@@ -90,6 +92,14 @@ class FootprintClearance(torch.nn.Module):
         lx, ly = c * qx + s * qy, -s * qx + c * qy  # into the predicted chassis frame
         return d0, self._footprint_distance(lx, ly), close
 
+    def closing(self, action: torch.Tensor, ranges: torch.Tensor, reach: float) -> torch.Tensor:
+        """The predicted clearance ``d`` [..., n, k] where the command closes in on a reading below
+        ``reach`` (lower than its clearance now), +inf elsewhere: the points both the safety rule and
+        the footprint risk judge."""
+        d0, d, close = self(action, ranges, reach)
+        closer = (d < d0.unsqueeze(-1) - 1e-4) & close.unsqueeze(-1)
+        return torch.where(closer, d, torch.full_like(d, math.inf))
+
 
 class SafetyFilter(TensorDictModuleBase):
     """Zero (or resample) the ``action`` when it closes in on a range reading below ``threshold``.
@@ -116,21 +126,18 @@ class SafetyFilter(TensorDictModuleBase):
                              f"got {horizon}, {steps}, {stop_clearance}, {resamples}")
         if resamples and policy is None:
             raise ValueError("safety filter: resamples > 0 needs the policy to sample from")
-        robot = robot or RobotParams()
         self.policy = policy
         self.resamples = int(resamples)
         self.in_keys = ([*policy.in_keys] if policy is not None else ["action"]) + [range_key]
         self.out_keys = ["action", "safety_stop"]
         self.clearance = FootprintClearance(layout, v_max, w_max, robot, horizon, steps)
-        self.box = self.clearance.box
-        self.v_max, self.w_max, self.threshold, self.range_key = v_max, w_max, threshold, range_key
+        self.threshold, self.range_key = threshold, range_key
         self.stop_clearance = float(stop_clearance)
 
     def unsafe(self, action: torch.Tensor, ranges: torch.Tensor) -> torch.Tensor:
         """Whether ``action`` takes the footprint closer than ``stop_clearance`` to a close reading's
         obstacle point, and closer than it is now, within the horizon (bool [..., 1])."""
-        d0, d, close = self.clearance(action, ranges, self.threshold)
-        bad = (d < self.stop_clearance) & (d < d0.unsqueeze(-1) - 1e-4) & close.unsqueeze(-1)
+        bad = self.clearance.closing(action, ranges, self.threshold) < self.stop_clearance
         return bad.flatten(-2).any(-1, keepdim=True)
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
