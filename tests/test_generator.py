@@ -10,7 +10,7 @@ import pytest
 from wcrl.baselines.astar import astar
 from wcrl.sim.generator import GeneratorConfig, generate_world
 from wcrl.sim.simulator import WheelchairSim
-from wcrl.sim.world import load_world
+from wcrl.sim.world import Pose2D, load_world
 
 
 @pytest.fixture(scope="module")
@@ -138,6 +138,32 @@ def test_the_vestibule_turn_fits_on_a_spot_not_a_point():
         assert turn_window(sim, [8.5, 8.65, 8.8], [3.79, 3.85, 3.91], heads, crash_range=0.05, margin=0.10).all()
     finally:
         sim.close()
+
+
+def test_the_desk_goal_lies_straight_out_of_the_lift_and_the_turn_before_it_clears_the_desk():
+    """Sc.2's last subgoal (under the desk, Table 3.2 task 11) lies within 3 degrees of the lift door's
+    axis seen from the lift's turn spot, so the chair leaves the lift heading for it; and the reference
+    path from corridor 2 to the lift's approach, with the chassis along it, clears every obstacle (the
+    desk's legs) by 0.10 m (docs/decisions.md "A desk on the lift's exit axis"). On the old desk the goal
+    lay 28 degrees off the axis."""
+    world = load_world("wst_train")
+    for name in ("sc2", "combined"):
+        goal = world.scenario(name).subgoals[-1]
+        bearing = math.degrees(math.atan2(goal[1] - 2.95, goal[0] - 14.9))  # from the turn spot (14.9, 2.95)
+        assert abs(abs(bearing) - 180.0) < 3.0, (name, goal, bearing)
+    path = [tuple(p) for p in world.scenario("sc2").path]
+    i, j = path.index((10.45, 5.8)), path.index((12.6, 2.95))
+    sim = WheelchairSim(world)
+    try:
+        for a, b in zip(path[i:j], path[i + 1:j + 1]):
+            yaw = math.atan2(b[1] - a[1], b[0] - a[0])
+            for t in np.linspace(0.0, 1.0, 5):
+                pose = Pose2D(a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), yaw)
+                assert sim.pose_is_free(pose, margin=0.10), pose
+    finally:
+        sim.close()
+    old = load_world("wst_train_tight").scenario("sc2").subgoals[-1]
+    assert abs(math.degrees(math.atan2(old[1] - 2.95, old[0] - 14.9))) < 155  # the old desk: 28 degrees off
 
 
 def test_the_tight_lift_does_not_fit_the_turn_on_its_axis():

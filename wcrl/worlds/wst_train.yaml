@@ -12,7 +12,8 @@
 #                 door's axis, turn in place at its centre to exit (the real circuit's lift is 2 x 1.5 m,
 #                 where this chair's 0.86 m sweep fits the turn only on a 0.30 x 0.16 m spot off the
 #                 door's axis: docs/decisions.md "A lift the chair can turn in"; the tight version is
-#                 world=wst_train_tight); position under a desk.
+#                 world=wst_train_tight); straight out of the lift on the door's axis and under a desk against
+#                 the open area's west wall (docs/decisions.md "A desk on the lift's exit axis").
 #   combined:     all 11 subgoals in one run (the Ch. 4 evaluation scenario); from subgoal 6 at the
 #                 ramp foot it goes down corridor B and turns in place 1 m before the task 7 door.
 # Reference paths are drivable by the scripted follower (wcrl.drivers.PathFollower): a vertex where
@@ -44,14 +45,14 @@ platforms:
 lifts:
   - {center: [14.9, 2.95], size: [2.2, 2.2], door_side: "-x", door_width: 0.9}   # door centre (13.8, 2.95); turn spot (14.9, 2.95)
 desks:
-  - {center: [11.6, 0.75], size: [1.2, 0.7], height: 0.75}
+  - {center: [10.35, 2.8], size: [1.2, 0.7], height: 0.75, yaw_deg: 90}   # its goal 2 degrees off the lift door's axis (y 2.95) seen from the lift; against the west wall
 labels:
   - {at: [2.5, 0.75], text: "1.5 m"}
   - {at: [6.75, 9.0], text: "5 %"}
   - {at: [6.75, 15.0], text: "10 %"}
   - {at: [8.85, 6.0], text: "1 m"}
   - {at: [14.9, 3.6], text: "lift"}
-  - {at: [11.6, 0.75], text: "desk"}
+  - {at: [10.35, 2.8], text: "desk"}
 scenarios:
   - name: sc1
     tasks: [1, 2, 3, 4, 5, 6]
@@ -61,23 +62,25 @@ scenarios:
            [6.75, 17.9], [6.75, 12.9], [6.75, 5.7]]
   # Sc.2 path: straight east through the door (7.55, 3.85) to the turn in place at (8.8, 3.78);
   # north up corridor 1 (x 8.85); U-turn on a 0.8 m arc round the block end; south down corridor 2
-  # (x 10.45) to 0.6 m past its east wall's end, then a 1 m radius turn east; onto the lift door's axis
+  # (x 10.45) to 0.1 m past its east wall's end, then the wide turn east (the chassis clears the desk's legs
+  # by 0.12 m along the path); onto the lift door's axis
   # (y 2.95) 1.2 m before the door, straight in through its centre (13.8, 2.95) to the lift's centre
   # (14.9, 2.95), 180-degree turn in place (counter-clockwise: the short leg to (14.88, 3.03) sets the
-  # direction), out through the door centre, turn in place at (11.6, 3.46) and straight south under the desk.
+  # direction), out through the door centre and straight on, 3 degrees off the axis, under the desk (its goal
+  # 0.15 m before the desk's edge; the path ends there with the footrests 0.1 m short of the wall).
   # The lift's subgoal (15.35, 2.95) lies 0.45 m past the turn spot, off the path: entering on the door's axis
   # the chair reaches it (0.5 m) at x 14.85, where the turn fits with 0.10 m to spare; on the spot it counted as
   # reached at x 14.4, where the turn does not fit (docs/decisions.md "A lift the chair can turn in").
   - name: sc2
     tasks: [7, 8, 9, 10, 11]
     start: {x: 6.55, y: 3.85, yaw_deg: 0}
-    subgoals: [[8.85, 5.2], [10.45, 5.8], [11.45, 3.4], [15.35, 2.95], [11.6, 1.2]]
+    subgoals: [[8.85, 5.2], [10.45, 5.8], [11.45, 3.9], [15.35, 2.95], [10.85, 2.8]]
     path: [[6.55, 3.85], [7.55, 3.85], [8.5, 3.85], [8.8, 3.78], [8.85, 5.2], [8.85, 6.7],
            [8.88, 6.91], [8.96, 7.1], [9.08, 7.27], [9.25, 7.39], [9.44, 7.47], [9.65, 7.5], [9.86, 7.47],
            [10.05, 7.39], [10.22, 7.27], [10.34, 7.1], [10.42, 6.91], [10.45, 6.7], [10.45, 5.8],
-           [10.45, 4.4], [10.48, 4.14], [10.58, 3.9], [10.74, 3.69], [10.95, 3.53], [11.19, 3.43],
-           [11.45, 3.4], [12.6, 2.95], [13.8, 2.95], [14.9, 2.95], [14.88, 3.03], [13.8, 2.95],
-           [12.81, 3.07], [11.6, 3.46], [11.6, 1.2]]
+           [10.45, 4.9], [10.48, 4.64], [10.58, 4.4], [10.74, 4.19], [10.95, 4.03], [11.19, 3.93],
+           [11.45, 3.9], [12.6, 2.95], [13.8, 2.95], [14.9, 2.95], [14.88, 3.03], [13.8, 2.95],
+           [10.85, 2.8]]
   # combined: sc1's path, then down corridor B to the turn in place at (6.5, 3.74) (the chair stops
   # on the door's centre line, 1 m before the door), then sc2's path from the door on.
   - name: combined
@@ -85,12 +88,12 @@ scenarios:
     tasks: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11]
     start: {x: 1.0, y: 0.75, yaw_deg: 0}
     subgoals: [[6.75, 3.0], [6.75, 5.4], [6.75, 12.6], [6.75, 17.9], [6.75, 12.9], [6.75, 5.7],
-               [8.85, 5.2], [10.45, 5.8], [11.45, 3.4], [15.35, 2.95], [11.6, 1.2]]
+               [8.85, 5.2], [10.45, 5.8], [11.45, 3.9], [15.35, 2.95], [10.85, 2.8]]
     path: [[1.0, 0.75], [5.5, 0.75], [6.4, 1.0], [6.75, 1.7], [6.75, 3.0], [6.75, 5.4], [6.75, 12.6],
            [6.75, 17.9], [6.75, 12.9], [6.75, 5.7], [6.7, 5.35], [6.58, 4.85], [6.5, 3.74], [6.7, 3.85],
            [7.55, 3.85], [8.5, 3.85], [8.8, 3.78], [8.85, 5.2], [8.85, 6.7],
            [8.88, 6.91], [8.96, 7.1], [9.08, 7.27], [9.25, 7.39], [9.44, 7.47], [9.65, 7.5], [9.86, 7.47],
            [10.05, 7.39], [10.22, 7.27], [10.34, 7.1], [10.42, 6.91], [10.45, 6.7], [10.45, 5.8],
-           [10.45, 4.4], [10.48, 4.14], [10.58, 3.9], [10.74, 3.69], [10.95, 3.53], [11.19, 3.43],
-           [11.45, 3.4], [12.6, 2.95], [13.8, 2.95], [14.9, 2.95], [14.88, 3.03], [13.8, 2.95],
-           [12.81, 3.07], [11.6, 3.46], [11.6, 1.2]]
+           [10.45, 4.9], [10.48, 4.64], [10.58, 4.4], [10.74, 4.19], [10.95, 4.03], [11.19, 3.93],
+           [11.45, 3.9], [12.6, 2.95], [13.8, 2.95], [14.9, 2.95], [14.88, 3.03], [13.8, 2.95],
+           [10.85, 2.8]]
