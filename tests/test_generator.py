@@ -152,7 +152,7 @@ def test_the_desk_goal_lies_straight_out_of_the_lift_and_the_turn_before_it_clea
         bearing = math.degrees(math.atan2(goal[1] - 2.95, goal[0] - 14.9))  # from the turn spot (14.9, 2.95)
         assert abs(abs(bearing) - 180.0) < 3.0, (name, goal, bearing)
     path = [tuple(p) for p in world.scenario("sc2").path]
-    i, j = path.index((10.45, 5.8)), path.index((12.6, 2.95))
+    i, j = path.index((10.45, 5.8)), path.index((12.4, 2.95))
     sim = WheelchairSim(world)
     try:
         for a, b in zip(path[i:j], path[i + 1:j + 1]):
@@ -162,6 +162,12 @@ def test_the_desk_goal_lies_straight_out_of_the_lift_and_the_turn_before_it_clea
                 assert sim.pose_is_free(pose, margin=0.10), pose
     finally:
         sim.close()
+    # where the chair is handed the lift's goal (0.5 m before subgoal 9), the straight line to it crosses
+    # the door (x 13.8) within 0.10 m of the axis: 0.13 m of side clearance (0.38 m off with subgoal 9
+    # at the turn's end north of the desk, 0.2 m with the old desk's)
+    start, lift_goal = world.scenario("sc2_from4").start, world.scenario("sc2").subgoals[3]
+    t = (13.8 - start.x) / (lift_goal[0] - start.x)
+    assert abs(start.y + t * (lift_goal[1] - start.y) - 2.95) < 0.10, start
     old = load_world("wst_train_tight").scenario("sc2").subgoals[-1]
     assert abs(math.degrees(math.atan2(old[1] - 2.95, old[0] - 14.9))) < 155  # the old desk: 28 degrees off
 

@@ -50,7 +50,7 @@ def test_a_start_beside_the_lift_door_axis_is_not_recovered(track):
     pose = Pose2D(12.8, 2.95 + 0.3, 0.0)
     assert sim.pose_is_free(pose)
     path = [tuple(p) for p in sc2.path]
-    s = polyline_length(path[:path.index((12.6, 2.95)) + 1]) + 0.2
+    s = polyline_length(path[:path.index((12.4, 2.95)) + 1]) + 0.4
     assert drive_from(sim, task, sc2, 3, pose, s, 1200) != "recovered"
 
 

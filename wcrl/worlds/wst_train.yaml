@@ -62,9 +62,10 @@ scenarios:
            [6.75, 17.9], [6.75, 12.9], [6.75, 5.7]]
   # Sc.2 path: straight east through the door (7.55, 3.85) to the turn in place at (8.8, 3.78);
   # north up corridor 1 (x 8.85); U-turn on a 0.8 m arc round the block end; south down corridor 2
-  # (x 10.45) to 0.1 m past its east wall's end, then the wide turn east (the chassis clears the desk's legs
-  # by 0.12 m along the path); onto the lift door's axis
-  # (y 2.95) 1.2 m before the door, straight in through its centre (13.8, 2.95) to the lift's centre
+  # (x 10.45) to 0.1 m past its east wall's end, then the wide turn (task 9) as an S-bend past the desk: a 1 m
+  # radius turn to south-east, 1.34 m diagonal, a 1 m radius turn east that ends on the lift door's axis
+  # (y 2.95) at subgoal 9, 1.4 m before the door (the chassis clears the desk's legs by 0.2 m); straight in
+  # through the door's centre (13.8, 2.95) to the lift's centre
   # (14.9, 2.95), 180-degree turn in place (counter-clockwise: the short leg to (14.88, 3.03) sets the
   # direction), out through the door centre and straight on, 3 degrees off the axis, under the desk (its goal
   # 0.15 m before the desk's edge; the path ends there with the footrests 0.1 m short of the wall).
@@ -74,12 +75,12 @@ scenarios:
   - name: sc2
     tasks: [7, 8, 9, 10, 11]
     start: {x: 6.55, y: 3.85, yaw_deg: 0}
-    subgoals: [[8.85, 5.2], [10.45, 5.8], [11.45, 3.9], [15.35, 2.95], [10.85, 2.8]]
+    subgoals: [[8.85, 5.2], [10.45, 5.8], [12.4, 2.95], [15.35, 2.95], [10.85, 2.8]]
     path: [[6.55, 3.85], [7.55, 3.85], [8.5, 3.85], [8.8, 3.78], [8.85, 5.2], [8.85, 6.7],
            [8.88, 6.91], [8.96, 7.1], [9.08, 7.27], [9.25, 7.39], [9.44, 7.47], [9.65, 7.5], [9.86, 7.47],
            [10.05, 7.39], [10.22, 7.27], [10.34, 7.1], [10.42, 6.91], [10.45, 6.7], [10.45, 5.8],
-           [10.45, 4.9], [10.48, 4.64], [10.58, 4.4], [10.74, 4.19], [10.95, 4.03], [11.19, 3.93],
-           [11.45, 3.9], [12.6, 2.95], [13.8, 2.95], [14.9, 2.95], [14.88, 3.03], [13.8, 2.95],
+           [10.45, 4.9], [10.48, 4.64], [10.58, 4.4], [10.74, 4.19], [11.69, 3.24], [11.9, 3.08],
+           [12.14, 2.98], [12.4, 2.95], [13.8, 2.95], [14.9, 2.95], [14.88, 3.03], [13.8, 2.95],
            [10.85, 2.8]]
   # combined: sc1's path, then down corridor B to the turn in place at (6.5, 3.74) (the chair stops
   # on the door's centre line, 1 m before the door), then sc2's path from the door on.
@@ -88,12 +89,12 @@ scenarios:
     tasks: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11]
     start: {x: 1.0, y: 0.75, yaw_deg: 0}
     subgoals: [[6.75, 3.0], [6.75, 5.4], [6.75, 12.6], [6.75, 17.9], [6.75, 12.9], [6.75, 5.7],
-               [8.85, 5.2], [10.45, 5.8], [11.45, 3.9], [15.35, 2.95], [10.85, 2.8]]
+               [8.85, 5.2], [10.45, 5.8], [12.4, 2.95], [15.35, 2.95], [10.85, 2.8]]
     path: [[1.0, 0.75], [5.5, 0.75], [6.4, 1.0], [6.75, 1.7], [6.75, 3.0], [6.75, 5.4], [6.75, 12.6],
            [6.75, 17.9], [6.75, 12.9], [6.75, 5.7], [6.7, 5.35], [6.58, 4.85], [6.5, 3.74], [6.7, 3.85],
            [7.55, 3.85], [8.5, 3.85], [8.8, 3.78], [8.85, 5.2], [8.85, 6.7],
            [8.88, 6.91], [8.96, 7.1], [9.08, 7.27], [9.25, 7.39], [9.44, 7.47], [9.65, 7.5], [9.86, 7.47],
            [10.05, 7.39], [10.22, 7.27], [10.34, 7.1], [10.42, 6.91], [10.45, 6.7], [10.45, 5.8],
-           [10.45, 4.9], [10.48, 4.64], [10.58, 4.4], [10.74, 4.19], [10.95, 4.03], [11.19, 3.93],
-           [11.45, 3.9], [12.6, 2.95], [13.8, 2.95], [14.9, 2.95], [14.88, 3.03], [13.8, 2.95],
+           [10.45, 4.9], [10.48, 4.64], [10.58, 4.4], [10.74, 4.19], [11.69, 3.24], [11.9, 3.08],
+           [12.14, 2.98], [12.4, 2.95], [13.8, 2.95], [14.9, 2.95], [14.88, 3.03], [13.8, 2.95],
            [10.85, 2.8]]
