@@ -142,10 +142,11 @@ def test_the_vestibule_turn_fits_on_a_spot_not_a_point():
 
 def test_the_desk_goal_lies_straight_out_of_the_lift_and_the_turn_before_it_clears_the_desk():
     """Sc.2's last subgoal (under the desk, Table 3.2 task 11) lies within 3 degrees of the lift door's
-    axis seen from the lift's turn spot, so the chair leaves the lift heading for it; and the reference
-    path from corridor 2 to the lift's approach, with the chassis along it, clears every obstacle (the
-    desk's legs) by 0.10 m (docs/decisions.md "A desk on the lift's exit axis"). On the old desk the goal
-    lay 28 degrees off the axis."""
+    axis seen from the lift's turn spot, so the chair leaves the lift heading for it; the reference path
+    from corridor 2 onto the door's axis, with the chassis along it, clears every obstacle (the desk's
+    legs) by 0.10 m; and from where the chair is handed the lift's goal the straight line to it runs
+    through the door (docs/decisions.md "A desk on the lift's exit axis"). On the old desk the goal lay
+    28 degrees off the axis."""
     world = load_world("wst_train")
     for name in ("sc2", "combined"):
         goal = world.scenario(name).subgoals[-1]

@@ -27,7 +27,7 @@ def track():
 
 @pytest.mark.slow
 def test_sampled_sc2_training_starts_are_recovered(track):
-    """Two sampled starts per Sc.2 subgoal; the follower recovers 99 % of them (436 of 440 at seed 0,
+    """Two sampled starts per Sc.2 subgoal; the follower recovers 98 % of them (433 of 440 at seed 0,
     docs/results/training_starts.md), so one miss in ten is allowed: the +-30 degree yaw jitter can face
     a start 0.9 m before a 90 cm door past what the follower's approach recovers."""
     from wcrl.reproduce.training_starts import drive_from
