@@ -12,7 +12,7 @@ the provenance file). Also copies the learning curve. Registers the policy in ``
 Everything is written into ``policies/.<name>.staging/`` first and moved into ``policies/<name>/``
 only when the evaluation has succeeded: a failure leaves an already shipped policy as it was.
 
-    python scripts/ship_policy.py --reevaluate policies/sac_history2_wst --episodes 100 [--worlds wst_train]
+    python scripts/ship_policy.py --reevaluate policies/sac_history2_wst --episodes 100 [--worlds wst_train] [--num-envs 10]
 
 re-runs the stored evaluation of an already shipped policy (``eval_<world>/`` beside it, read by
 ``python -m wcrl.reproduce table3_4`` / ``table3_5 --from-shipped``) with more episodes and updates the
@@ -53,13 +53,14 @@ def evaluate_shipped(dest: Path, worlds: list[str], episodes: int, max_steps: in
     return evals
 
 
-def reevaluate(dest: Path, worlds: list[str], episodes: int, max_steps: int | None = None) -> dict:
+def reevaluate(dest: Path, worlds: list[str], episodes: int, max_steps: int | None = None,
+               num_envs: int | None = None) -> dict:
     """Re-run a shipped policy's evaluation and update its provenance's ``evaluation`` (other worlds kept)."""
     prov_path = dest / "provenance.json"
     if not (dest / "policy.pt").exists() or not prov_path.exists():
         raise FileNotFoundError(f"{dest} is not a shipped policy (policy.pt and provenance.json expected)")
     prov = json.loads(prov_path.read_text())
-    evals = evaluate_shipped(dest, worlds, episodes, max_steps)
+    evals = evaluate_shipped(dest, worlds, episodes, max_steps, num_envs)
     prov.setdefault("evaluation", {}).update(evals)
     write_text_atomic(json.dumps(prov, indent=2), prov_path)  # the old provenance stays whole until the new one is complete
     print(json.dumps({"name": prov.get("name"), "reevaluated": worlds, "episodes": episodes}))
@@ -125,7 +126,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--policies-dir", default=str(ROOT / "policies"), help="where policies/<name> and manifest.yaml live")
     args = ap.parse_args(argv)
     if args.reevaluate:
-        return reevaluate(Path(args.reevaluate), args.worlds, args.episodes, args.max_steps)
+        return reevaluate(Path(args.reevaluate), args.worlds, args.episodes, args.max_steps, args.num_envs)
     missing = [f"--{k.replace('_', '-')}" for k in ("run", "name", "command", "commit", "wall_clock_s") if getattr(args, k) is None]
     if missing:
         ap.error(f"shipping a policy needs {' '.join(missing)}")

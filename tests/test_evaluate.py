@@ -134,7 +134,11 @@ def test_ship_policy_reevaluate_updates_only_the_evaluation(tiny_checkpoint, tmp
     shutil.copy(tiny_checkpoint, dest / "policy.pt")
     old = {"name": "tiny", "command": "python -m wcrl.train ...", "evaluation": {"wst_unseen": {"episodes": 1, "summary": []}}}
     (dest / "provenance.json").write_text(json.dumps(old))
-    prov = ship.main(["--reevaluate", str(dest), "--worlds", "wst_train", "--episodes", "2", "--max-steps", "30"])
+    calls, evaluate_shipped = [], ship.evaluate_shipped
+    ship.evaluate_shipped = lambda *a: calls.append(a) or evaluate_shipped(*a)
+    prov = ship.main(["--reevaluate", str(dest), "--worlds", "wst_train", "--episodes", "2", "--max-steps", "30",
+                      "--num-envs", "2"])
+    assert calls[0][1:] == (["wst_train"], 2, 30, 2)  # --num-envs reaches the evaluation
     saved = json.loads((dest / "provenance.json").read_text())
     assert json.dumps(saved) == json.dumps(prov) and saved["command"] == old["command"]
     assert saved["evaluation"]["wst_unseen"] == old["evaluation"]["wst_unseen"]  # other worlds kept
