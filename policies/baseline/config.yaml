@@ -39,6 +39,7 @@ sensors:
       min_range: 0.03
       rays_per_cone: 7
       rows: 1
+      row_spread_deg: 10.0
       noise_std: 0.0
   history: 1
   max_goal_distance: 10.0
@@ -63,8 +64,8 @@ sensors:
   - key: imu
     index:
     - 1
-    low: ${neg:${deg2rad:${task.task.overturn_deg}}}
-    high: ${deg2rad:${task.task.overturn_deg}}
+    low: ${neg:${deg2rad:${task.overturn_deg}}}
+    high: ${deg2rad:${task.overturn_deg}}
 physics:
   time_step: 0.01
   control_period: 0.05
@@ -75,32 +76,22 @@ randomization:
   resample_every: 10
   period_jitter_mean: 0.0
 task:
-  task:
-    reset_mode: train
-    scenario: null
-    crash_range: 0.05
-    overturn_deg: 30.0
-    stuck_steps: 100
-    stuck_distance: 0.05
-    stuck_yaw: 0.1
-    stuck_terminates: true
-    max_steps: null
-    pose_source: odometry
-    start_lateral_jitter: 0.15
-    start_yaw_jitter_deg: 30.0
-    start_goal_clearance: 1.0
-    start_before_previous: 0.0
-    arena_clearance: 0.9
-    eval_start_jitter: 0.0
-    eval_yaw_jitter_deg: 0.0
-    train_scenario_weights: null
-    train_subgoal_weights: null
-    train_scenario_start_p: 0.0
-    handover_start_p: 0.0
-    handover_pool_size: 256
-    turn_start_p: 0.0
-    turn_start_min_deg: 100.0
-    turn_start_jitter: 0.05
+  reset_mode: train
+  scenario: null
+  crash_range: 0.05
+  overturn_deg: 30.0
+  stuck_steps: 100
+  stuck_distance: 0.05
+  stuck_yaw: 0.1
+  stuck_terminates: true
+  max_steps: null
+  pose_source: odometry
+  start_lateral_jitter: 0.15
+  start_yaw_jitter_deg: 30.0
+  start_goal_clearance: 1.0
+  arena_clearance: 0.9
+  eval_start_jitter: 0.0
+  eval_yaw_jitter_deg: 0.0
   reward:
     mode: autonomous
     l_d: 5.0
@@ -136,33 +127,38 @@ algo:
   tau: 0.005
   lr: 0.0003
 train:
-  total_steps: 3000000
+  total_steps: 5000000
   num_envs: 8
   frames_per_batch: 64
   init_random_steps: 5000
   utd_ratio: 0.25
   batch_size: 256
-  min_buffer_size: null
+  min_buffer_size: 20000
   buffer_size: 1000000
   worlds: null
   grad_clip: null
   eval_every: 25000
-  eval_episodes: 5
-  eval_scenarios: null
+  eval_episodes: 8
+  eval_scenarios:
+  - sc1
+  - sc2
+  - sc2_from2
+  - sc2_from4
   eval_start_jitter: 0.1
   eval_yaw_jitter_deg: 5.0
-  best_metric: return
+  best_metric:
+  - success
+  - goals_sc2
+  - return
   checkpoint_every: 25000
-  keep_every: 250000
-  save_buffer: false
-  demos:
-    episodes: 0
-    batch_fraction: 0.25
-    bc_weight: 0.0
-    task: null
-    follower: null
+  keep_every: 50000
+  save_buffer: true
   resume: auto
   torch_threads: 1
+  device: auto
+  collector: sync
+  collector_workers: null
+  collector_start: auto
   matmul_precision: highest
   fused_optimizer: true
   progress_bar: false
