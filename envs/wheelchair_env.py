@@ -212,6 +212,12 @@ class WheelchairEnv(EnvBase):
         for task in self.tasks:
             task.set_scenario(name)
 
+    def set_start(self, pose) -> None:
+        """Evaluation resets start every chair at ``pose`` (x, y, yaw), no jitter; ``None`` undoes it
+        (:meth:`wcrl.tasks.navigation.NavigationTask.set_start`)."""
+        for task in self.tasks:
+            task.set_start(pose)
+
     @property
     def world(self) -> World:
         return self.sim.world

@@ -9,9 +9,9 @@ Every evaluator uses them: ``wcrl.evaluate`` (autonomous tables), ``wcrl.evaluat
 control), ``wcrl.drive`` (the scripted driver), ``wcrl.baselines.run_planner`` (DWA) and the
 trainer's in-training evaluation (``wcrl.train.evaluate_policy``).
 """
-from .checkpoints import (StoredPolicy, load_actor, load_policy, open_checkpoint, project_root, resolve_checkpoint_path,
-                          stored_config)
+from .checkpoints import (StoredPolicy, load_actor, load_parts, load_policy, open_checkpoint, project_root,
+                          resolve_checkpoint_path, stored_config)
 from .rollout import METRICS, DriverPolicy, Episode, end_reason, episode_metrics, latency, run_episodes
 
-__all__ = ["StoredPolicy", "load_actor", "load_policy", "open_checkpoint", "project_root", "resolve_checkpoint_path",
-           "stored_config", "METRICS", "DriverPolicy", "Episode", "end_reason", "episode_metrics", "latency", "run_episodes"]
+__all__ = ["StoredPolicy", "load_actor", "load_parts", "load_policy", "open_checkpoint", "project_root",
+           "resolve_checkpoint_path", "stored_config", "METRICS", "DriverPolicy", "Episode", "end_reason", "episode_metrics", "latency", "run_episodes"]

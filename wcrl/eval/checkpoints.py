@@ -132,6 +132,18 @@ def load_policy(checkpoint: str | os.PathLike | StoredPolicy, world: DictConfig 
     :func:`~wcrl.envs.factory.make_train_env` of that config with ``num_envs`` chairs (None:
     unbatched) and ``seed`` (None: the stored ``seed``); the policy is the algo's evaluation policy
     with the checkpoint's weights, in eval mode. Closing the env is the caller's."""
+    env, parts, cfg = load_parts(checkpoint, world, task_overrides, num_envs, seed=seed, what=what,
+                                 require_mode=require_mode, configure=configure)
+    return env, parts.eval_policy, cfg
+
+
+def load_parts(checkpoint: str | os.PathLike | StoredPolicy, world: DictConfig | Mapping | None = None,
+               task_overrides: Mapping[str, Any] | None = None, num_envs: int | None = None, *, seed: int | None = None,
+               what: str = "checkpoint", require_mode: str | None = None,
+               configure: Callable[[DictConfig], None] | None = None):
+    """``(env, parts, cfg)``: what :func:`load_policy` builds, with the algo's whole
+    :class:`~wcrl.algos.AlgoParts` (the loss holds the critic: ``python -m wcrl.reproduce value_map``);
+    ``parts.eval_policy`` is in eval mode. Same arguments as :func:`load_policy`."""
     from wcrl.checkpoint import load_module_state
     from wcrl.envs.factory import make_train_env
     from wcrl.safe_config import get_builder
@@ -160,7 +172,7 @@ def load_policy(checkpoint: str | os.PathLike | StoredPolicy, world: DictConfig 
         env.close()
         raise
     parts.eval_policy.eval()
-    return env, parts.eval_policy, cfg
+    return env, parts, cfg
 
 
 def load_actor(stored: StoredPolicy):

@@ -201,8 +201,17 @@ class WheelchairSim:
 
     # ------------------------------------------------------------------ queries
     def ground_height(self, x: float, y: float) -> float:
-        hit = pb.rayTest([x, y, 5.0], [x, y, -1.0], collisionFilterMask=WORLD_GROUP, physicsClientId=self.client)[0]
-        return hit[3][2] if hit[0] >= 0 else 0.0
+        """Height of the surface the chair would stand on at (x, y): the first floor, ramp or platform below
+        5 m (a wall's or a table's top is looked through: a pose over a wall is not "on" it)."""
+        top = 5.0
+        for _ in range(8):
+            hit = pb.rayTest([x, y, top], [x, y, -1.0], collisionFilterMask=WORLD_GROUP, physicsClientId=self.client)[0]
+            if hit[0] < 0:
+                return 0.0
+            if hit[0] in self.built.ground_ids:
+                return hit[3][2]
+            top = hit[3][2] - 1e-3  # an obstacle: look below it
+        return 0.0
 
     def pose_is_free(self, pose: Pose2D, margin: float = 0.05) -> bool:
         """Whether the chair placed at ``pose`` touches no obstacle (within ``margin`` metres)."""

@@ -152,6 +152,7 @@ class NavigationTask:
         self.range_keys = list(sim.layouts)
         self._episodes = 0
         self._generated = None  # the GeneratedWorld the chair is in, if any
+        self.start_pose: Pose2D | None = None  # set_start: evaluation resets start here (no jitter)
         self._bind_world(sim.world)
         if self.cfg.scenario is not None and worlds is None:
             self.world.scenario(self.cfg.scenario)  # raises with the list of names
@@ -189,6 +190,21 @@ class NavigationTask:
     def set_scenario(self, name: str | int | None) -> None:
         """Evaluation scenario for the following resets (``reset_mode='eval'``)."""
         self.cfg.scenario = None if name is None else self.world.scenario(name).name
+
+    def set_start(self, pose: Pose2D | None) -> None:
+        """Evaluation resets (``reset_mode='eval'``) start at ``pose`` instead of the scenario's start, without
+        the evaluation jitter, toward the scenario's subgoals in order (``None``: the scenario's start again).
+        A probe of a policy or its critic at chosen poses (``python -m wcrl.reproduce value_map``); a pose that
+        overlaps an obstacle raises ``ValueError``."""
+        if pose is not None:
+            x, y, yaw = (pose.x, pose.y, pose.yaw) if isinstance(pose, Pose2D) else pose
+            pose = Pose2D(float(x), float(y), float(yaw))
+            if not all(math.isfinite(v) for v in (pose.x, pose.y, pose.yaw)):
+                raise ValueError(f"start pose ({pose.x}, {pose.y}, {pose.yaw}) is not finite")
+            if not self.sim.pose_is_free(pose):
+                raise ValueError(f"start pose ({pose.x:.3f}, {pose.y:.3f}, {math.degrees(pose.yaw):.1f} deg) overlaps "
+                                 f"an obstacle of world {self.world.name!r}")
+        self.start_pose = pose
 
     def _start_range(self, scenario: Scenario, k: int) -> tuple[float, float, float]:
         """Arc-length range [lo, hi] of the reference path where training starts for subgoal k lie, and
@@ -279,7 +295,7 @@ class NavigationTask:
             pose, _ = self.train_start(scenario, k)
         else:
             scenario = self.world.scenario(self.cfg.scenario) if self.cfg.scenario else self.world.scenarios[0]
-            k, pose = 0, self._jittered(scenario.start)
+            k, pose = 0, (self.start_pose if self.start_pose is not None else self._jittered(scenario.start))
         self._episodes += 1
         self.scenario, self.subgoals, self.index = scenario, list(scenario.subgoals), k
         reading = self.sim.reset(pose)
