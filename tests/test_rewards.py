@@ -192,3 +192,32 @@ def _three_subgoal_world():
                       {"name": "b", "start": {"x": -2.0, "y": 0.0, "yaw_deg": 0}, "subgoals": [[2.0, 0.0]]}],
     })
 
+
+
+def test_the_generalist_recipe_makes_standing_still_cost_a_crash():
+    """docs/decisions.md "Stuck ends the episode": -100 in the generalist recipe (stopping was its exit in the
+    generated buildings), -50 in the thesis-protocol default and the shared-control task; a chair that stands
+    still for task.stuck_steps in the generalist's env ends its episode on that reward."""
+    import torch
+
+    from wcrl.config import compose
+    from wcrl.envs import make_env
+
+    assert compose("train", []).task.reward.stuck_reward == -50.0
+    assert compose("train", ["+experiment=assist"]).task.reward.stuck_reward == -50.0
+    cfg = compose("train", ["+experiment=generalist", "train.worlds=null", "world=wst_train", "task.reset_mode=eval"])
+    assert cfg.task.reward.stuck_reward == cfg.task.reward.crash_reward == -100.0
+    env = make_env(cfg, seed=0)
+    try:
+        td = env.reset()
+        for step in range(cfg.task.stuck_steps + 5):
+            td["action"] = torch.zeros(2)
+            td = env.step(td)
+            if td["next", "done"].item():
+                break
+            td = td["next"]
+        assert td["next", "terminated"].item() and not td["next", "crash"].item()
+        assert step == cfg.task.stuck_steps - 1 or step == cfg.task.stuck_steps
+        assert td["next", "reward"].item() == pytest.approx(-100.0)
+    finally:
+        env.close()
