@@ -488,3 +488,16 @@ def test_resume_drops_log_rows_logged_after_the_checkpoint(tmp_path):
     assert (ev / "procedural" / "success.csv").read_text() == "25000,0.0\n50000,0.25\n"
     assert trim_csv_logs(tmp_path / "logs", 25000) == 2 and untouched.read_text() == "25000,0.0\n"
     assert not list(ev.rglob("*.tmp"))
+
+
+def test_the_in_training_procedural_evaluation_draws_a_building_per_episode():
+    """With the training's regenerate_every (20) the evaluation's few episodes saw one or two buildings."""
+    from wcrl.config import compose
+    from wcrl.train import world_eval_config
+
+    cfg = compose("train", ["+experiment=generalist"])
+    assert cfg.world.get("generator") is None or cfg.world.generator.regenerate_every != 1
+    out = world_eval_config(cfg, "procedural")
+    assert out.world.name == "procedural" and out.world.generator.regenerate_every == 1
+    assert out.task.reset_mode == "train"
+    assert world_eval_config(cfg, "wst_train").world.get("generator") is None

@@ -122,12 +122,15 @@ def eval_env_config(cfg: DictConfig) -> DictConfig:
 
 def world_eval_config(cfg: DictConfig, world: str) -> DictConfig:
     """The in-training evaluation config for ``world``, one of ``train.worlds`` other than
-    ``cfg.world``: its training resets (a generated building's episodes for ``procedural``)."""
+    ``cfg.world``: its training resets (a generated building's episodes for ``procedural``, each in a new
+    building: with the training's ``regenerate_every`` an evaluation saw one or two buildings, and which ones
+    were drawn decided its score; docs/decisions.md "Stuck ends the episode")."""
     out = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
     if world == "procedural":
         from wcrl.envs.factory import _generator_config
 
-        out.world = {"name": "procedural", "file": None, "max_steps": None, "generator": _generator_config(cfg).to_dict()}
+        generator = {**_generator_config(cfg).to_dict(), "regenerate_every": 1}
+        out.world = {"name": "procedural", "file": None, "max_steps": None, "generator": generator}
     else:
         out.world = {"name": world, "file": None, "max_steps": None}
     out.task.reset_mode = "train"
