@@ -75,7 +75,7 @@ def value_map(checkpoint: str, scenario: str, region, step: float = 0.1, heading
                              f"checkpoint's loss is {type(loss).__name__}")
         base = env.base_env
         base.set_scenario(scenario)
-        task, sim = base.tasks[0], base.sims[0]
+        task = base.tasks[0]
         goal = tuple(float(v) for v in task.world.scenario(scenario).subgoals[0])
         nv, nw = ACTION_GRID
         grid = torch.stack(torch.meshgrid(torch.linspace(-1, 1, nv), torch.linspace(-1, 1, nw), indexing="ij"), -1)
@@ -86,12 +86,13 @@ def value_map(checkpoint: str, scenario: str, region, step: float = 0.1, heading
             for j, x in enumerate(xs):
                 yaw = math.atan2(goal[1] - y, goal[0] - x) if heading == "goal" else math.radians(float(heading))
                 pose = Pose2D(float(x), float(y), yaw)
-                if not sim.pose_is_free(pose):
+                try:
+                    base.set_start(pose)  # refuses a pose that overlaps an obstacle (pose_is_free)
+                except ValueError:
                     continue
-                base.set_start(pose)
                 td = env.reset()
                 if bool(td["contact"].any()) or float(td["clearance"].min()) < task.cfg.crash_range:
-                    continue  # a crash at its first reading (the chassis check of pose_is_free misses thin walls)
+                    continue  # free, but its first reading is already a crash (a range below crash_range)
                 with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
                     act = parts.eval_policy(td)["action"].reshape(1, 2)
                     obs = td["observation"]
