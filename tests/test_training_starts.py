@@ -98,3 +98,80 @@ def test_episode_outcome_tells_stuck_from_timeout_and_crash():
     assert episode_outcome(_episode([2] * 5, terminated=True, tilt_deg=35.0), 40) == "crash"  # overturned
     assert episode_outcome(_episode([2] * 5, terminated=True), 40) == "stuck"  # the stall rule
     assert episode_outcome(_episode([2] * 5), 5) == "timeout"  # truncated at the step limit, still moving
+
+
+def test_handover_starts_begin_where_the_path_enters_the_previous_goal_circle():
+    """task.start_at_handover: a segment's starts begin where an evaluation episode is handed that segment
+    (on entering the previous subgoal's 0.5 m circle), not at the previous subgoal; off, at the subgoal."""
+    import math
+
+    from wcrl.config import compose
+    from wcrl.envs import make_env
+    from wcrl.geometry import point_along
+
+    ranges = {}
+    for flag in (False, True):
+        env = make_env(compose("train", ["world=wst_train", f"task.start_at_handover={str(flag).lower()}"]), seed=0,
+                       num_envs=1)
+        task = env.base_env.task
+        sc2 = task.world.scenario("sc2")
+        ranges[flag] = [task._start_range(sc2, k) for k in range(len(sc2.subgoals))]
+        radius = task.world.goal_radius
+        env.close()
+    path = list(sc2.path)
+    assert ranges[True][0] == ranges[False][0]  # the first segment starts at the scenario's start either way
+    for k in range(1, len(sc2.subgoals)):
+        (lo0, hi0, s0), (lo1, hi1, s1) = ranges[False][k], ranges[True][k]
+        assert lo0 == s0 and (hi1, s1) == (hi0, s0)
+        assert s0 - 0.6 < lo1 < s0
+        x, y, _ = point_along(path, lo1)
+        assert math.dist((x, y), sc2.subgoals[k - 1]) == pytest.approx(radius, abs=0.02)
+    # the lift's segment (k = 3) is handed over in the S-bend's last curve, heading about -22 deg
+    x, y, heading = point_along(path, ranges[True][3][0])
+    assert (x, y) == pytest.approx((11.92, 3.07), abs=0.05) and math.degrees(heading) == pytest.approx(-22, abs=5)
+
+
+def test_approach_rolls_out_from_poses_on_the_path_around_the_previous_subgoal(tiny_checkpoint, tmp_path):
+    """reproduce approach: per arc offset, free poses around the path point that far from the previous
+    subgoal's arc; every episode ends once as reached, crash, stuck or timeout; the table is written."""
+    import argparse
+    import json
+    import math
+
+    import numpy as np
+
+    from wcrl.config import compose
+    from wcrl.envs import make_env
+    from wcrl.geometry import point_along
+    from wcrl.reproduce.approach import approach_poses, run_approach
+
+    env = make_env(compose("train", ["world=wst_train"]), seed=0, num_envs=1)
+    task = env.base_env.task
+    plan = approach_poses(task, "sc2", 4, [-0.4, 0.0], 3, 0.05, 10.0, np.random.default_rng(0))
+    sc2 = task.world.scenario("sc2")
+    _, _, s_prev = task._start_range(sc2, 3)
+    for arc, p in plan.items():
+        x, y, h = point_along(list(sc2.path), s_prev + arc)
+        assert p["path_pose"][:2] == pytest.approx((x, y), abs=1e-3)
+        for pose in p["poses"]:
+            assert pose is not None and task.sim.pose_is_free(pose)
+            assert math.hypot(pose.x - x, pose.y - y) <= 0.05 + 1e-9
+            assert abs(math.degrees(pose.yaw - h)) <= 10 + 1e-9
+    assert plan[0.0]["path_pose"][:2] == pytest.approx(sc2.subgoals[2], abs=0.02)  # arc 0: subgoal 9 itself
+    with pytest.raises(ValueError, match="subgoals 1..5"):
+        approach_poses(task, "sc2", 6, [0.0], 1, 0.0, 0.0, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="outside"):
+        approach_poses(task, "sc2", 4, [99.0], 1, 0.0, 0.0, np.random.default_rng(0))
+    env.close()
+
+    args = argparse.Namespace(checkpoint=str(tiny_checkpoint), world="wst_train", scenario="sc2", subgoal=4,
+                              arcs=[-0.4, 1.2], episodes=2, lateral=0.05, yaw=10.0, max_steps=30, seed=0,
+                              stochastic=False, out=str(tmp_path))
+    m = run_approach(args)
+    assert m["segment"] == "sc2_from4" and m["goal"] == pytest.approx(sc2.subgoals[3])
+    for r in m["rows"].values():
+        assert r["n"] + r["no_free_pose"] == 2
+        assert r["reached"] + r["crash"] + r["stuck"] + r["timeout"] == r["n"]
+    text = (tmp_path / "approach.md").read_text()
+    assert "| arc (m) | path pose (x, y, heading) | episodes | reached [95 % CI] |" in text and "| -0.4 |" in text
+    assert json.loads((tmp_path / "approach.json").read_text())["segment"] == "sc2_from4"

@@ -16,6 +16,7 @@
     python -m wcrl.reproduce curves --runs outputs/train/a outputs/train/b  # in-training eval curves side by side
     python -m wcrl.reproduce coverage [--worlds procedural wst_train] [--set k=v]  # training starts that see open space
     python -m wcrl.reproduce value_map --checkpoint P --scenario sc2_from4 --region X0 X1 Y0 Y1  # the critic over poses
+    python -m wcrl.reproduce approach --checkpoint P --scenario sc2 --subgoal 4 --arcs -0.4 0 0.6  # a segment from path poses
 
 Outputs (``--out`` changes the folder): ``docs/results/table3_4.md``, ``table3_5.md``, ``hall.md``
 (with the evaluation folders ``table3_4/``, ``table3_5/``, ``hall/``), ``docs/results/ch4/``
@@ -112,12 +113,14 @@ def parser() -> argparse.ArgumentParser:
     from .select import add_parser as _add_select
     from .training_starts import add_parser as _add_training_starts
     from .value_map import add_parser as _add_value_map
+    from .approach import add_parser as _add_approach
     _add_select(sub)
     _add_risk_scale(sub)
     _add_training_starts(sub)
     _add_curves(sub)
     _add_coverage(sub)
     _add_value_map(sub)
+    _add_approach(sub)
     p = sub.add_parser("study", help="Sec. 4.6.3 / 5.5 study tables from recorded runs (wcrl.study: --runs DIR ...)",
                        add_help=False)
     p.add_argument("rest", nargs=argparse.REMAINDER)
@@ -218,6 +221,9 @@ def main(argv: list[str] | None = None):
     if args.table == "value_map":
         from .value_map import run_value_map
         return run_value_map(args)
+    if args.table == "approach":
+        from .approach import run_approach
+        return run_approach(args)
     return {a[0]: main(a) for a in all_argvs(args)}
 
 
