@@ -30,10 +30,9 @@ import numpy as np
 
 from .common import RESULTS
 from .stats import rate_ci
+from .training_starts import OUTCOMES, outcome_of
 
 __all__ = ["approach_poses", "measure_approach", "approach_table", "run_approach", "add_parser"]
-
-OUTCOMES = ("reached", "crash", "stuck", "timeout")
 
 
 def approach_poses(task, scenario: str, subgoal: int, arcs, episodes: int, lateral: float, yaw_deg: float,
@@ -41,7 +40,7 @@ def approach_poses(task, scenario: str, subgoal: int, arcs, episodes: int, later
     """``{arc: {"path_pose": (x, y, heading_deg), "poses": [Pose2D | None, ...]}}``: per arc offset the
     point of ``scenario``'s reference path ``arc`` m after subgoal ``subgoal - 1`` (1-based ``subgoal``;
     the scenario's start for ``subgoal`` 1) and ``episodes`` free poses around it (None: no free draw)."""
-    from wcrl.geometry import point_along
+    from wcrl.geometry import point_along, polyline_length
     from wcrl.sim.world import Pose2D
 
     sc = task.world.scenario(scenario)
@@ -49,7 +48,7 @@ def approach_poses(task, scenario: str, subgoal: int, arcs, episodes: int, later
         raise ValueError(f"--subgoal {subgoal}: {scenario!r} has subgoals 1..{len(sc.subgoals)}")
     path = list(sc.path)
     _, _, s_prev = task._start_range(sc, int(subgoal) - 1)
-    length = float(sum(math.dist(a, b) for a, b in zip(path[:-1], path[1:])))
+    length = float(polyline_length(path))
     out = {}
     for arc in arcs:
         s = s_prev + float(arc)
@@ -84,7 +83,7 @@ def measure_approach(checkpoint: str, scenario: str, subgoal: int, arcs, episode
     from wcrl.eval import end_reason, load_parts
 
     segment = f"{scenario}_from{int(subgoal)}"
-    env, parts, cfg = load_parts(checkpoint, compose("config", [f"world={world}"]).world,
+    env, parts, _ = load_parts(checkpoint, compose("config", [f"world={world}"]).world,
                                  {"reset_mode": "eval", "max_steps": int(max_steps)}, None, seed=int(seed))
     try:
         base = env.base_env
@@ -115,7 +114,7 @@ def measure_approach(checkpoint: str, scenario: str, subgoal: int, arcs, episode
                             tilt = math.degrees(float(nx["imu"].reshape(-1)[:2].abs().max()))
                             reason = end_reason(bool(nx["crash"].any()), bool(nx["terminated"].any()), 0, 1, t + 1,
                                                 int(max_steps), tilt, overturn)
-                            outcome = {"crash": "crash", "overturn": "crash", "stuck": "stuck"}.get(reason, "timeout")
+                            outcome = outcome_of(reason)
                             break
                         td = step_mdp(td)
                 row["n"] += 1

@@ -41,7 +41,7 @@ import numpy as np
 from .common import RESULTS
 from .stats import rate_ci
 
-__all__ = ["drive_from", "measure", "training_starts_table", "measure_policy", "episode_outcome", "policy_starts_table",
+__all__ = ["drive_from", "measure", "training_starts_table", "measure_policy", "episode_outcome", "outcome_of", "policy_starts_table",
            "run_training_starts", "add_parser"]
 
 
@@ -146,6 +146,12 @@ def episode_outcome(ep, max_steps: int) -> str:
         return "reached"
     tilt = math.degrees(float(ep.next["imu"].reshape(ep.steps, -1)[-1, :2].abs().max()))
     reason = end_reason(bool(ep.next["crash"].any()), ep.terminated, 0, ep.n_goals, ep.steps, max_steps, tilt)
+    return outcome_of(reason)
+
+
+def outcome_of(reason: str) -> str:
+    """:func:`wcrl.eval.end_reason`'s reason for an episode that did not reach its subgoal, as one of
+    :data:`OUTCOMES`: crash and overturn are ``crash``, ``stuck`` stays, the rest is ``timeout``."""
     return {"crash": "crash", "overturn": "crash", "stuck": "stuck"}.get(reason, "timeout")
 
 
