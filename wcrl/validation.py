@@ -168,8 +168,6 @@ def train_group(cfg) -> None:
     t = "train."
     defaults = _packaged_keys("train/default.yaml")
     known_keys(cfg, "train", defaults)
-    if isinstance(defaults.get("demos"), dict):
-        known_keys(cfg, "train.demos", defaults["demos"])
     integer(cfg, t + "total_steps", 1)
     integer(cfg, t + "num_envs", 1, 4096)
     integer(cfg, t + "frames_per_batch", 1)
@@ -215,10 +213,6 @@ def train_group(cfg) -> None:
     res = _get(cfg, t + "resume", None)
     if res is not None and (not isinstance(res, str) or not res):
         raise ConfigError(t + "resume", "must be auto, a checkpoint path or null", res)
-    if OmegaConf.select(cfg, t + "demos", default=None) is not None:
-        integer(cfg, t + "demos.episodes", 0, 10 ** 6)
-        number(cfg, t + "demos.batch_fraction", 0.0, 1.0)
-        number(cfg, t + "demos.bc_weight", 0.0, 1e6)
 
 
 def eval_common(cfg, prefix: str = "eval.") -> None:

@@ -1,0 +1,72 @@
+"""task.start_sampling=failure (wcrl/tasks/start_priority.py): training starts drawn per segment by its
+recent failure rate, shared by the chairs of a batched env."""
+import numpy as np
+import pytest
+
+from wcrl.tasks.start_priority import SegmentPriority
+
+
+def test_failing_segments_are_drawn_more_and_a_solved_track_is_drawn_uniformly():
+    p = SegmentPriority(mix=0.5, window=4)
+    keys = ["a", "b", "c", "d"]
+    assert np.allclose(p.probabilities(keys), 0.25)  # nothing measured: every segment counts as failing
+    for _ in range(4):
+        p.record("a", True)
+        p.record("b", True)
+        p.record("c", True)
+    p.record("d", False)
+    # f = (0, 0, 0, 1): d gets the whole prioritised half, the uniform half is shared
+    assert np.allclose(p.probabilities(keys), [0.125, 0.125, 0.125, 0.625])
+    p.record("c", False)  # window 4: c's last outcomes are T, T, T, F
+    assert p.failure("c") == pytest.approx(0.25)
+    probs = p.probabilities(keys)
+    assert probs.sum() == pytest.approx(1.0) and probs[3] > probs[2] > probs[0] == probs[1]
+    for _ in range(4):
+        p.record("c", True)
+        p.record("d", True)
+    assert np.allclose(p.probabilities(keys), 0.25)
+    assert p.table()["d"] == (4, 0.0)
+
+
+@pytest.mark.parametrize("mix, window, name", [(1.5, 20, "start_priority_mix"), (float("nan"), 20, "start_priority_mix"),
+                                               (0.5, 0, "start_priority_window"), (0.5, 2.5, "start_priority_window")])
+def test_bad_priority_options_name_the_option(mix, window, name):
+    with pytest.raises(ValueError, match=name):
+        SegmentPriority(mix, window)
+
+
+def test_an_unknown_start_sampling_names_the_option():
+    from wcrl.tasks.navigation import TaskConfig
+
+    with pytest.raises(ValueError, match="start_sampling"):
+        TaskConfig.from_mapping({"start_sampling": "hardest"})
+    assert TaskConfig.from_mapping({}).make_priority() is None  # the default is Sec. 3.5.1's uniform draw
+
+
+def test_the_chairs_share_the_counts_draw_the_failing_segment_and_record_each_episode_once():
+    from wcrl.config import compose
+    from wcrl.envs import make_env
+
+    env = make_env(compose("train", ["world=wst_train", "task.start_sampling=failure", "task.start_priority_mix=0.0"]),
+                   seed=0, num_envs=3)
+    base = env.base_env
+    tasks = base.tasks
+    priority = tasks[0].priority
+    assert all(t.priority is priority for t in tasks)
+    keys = tasks[0]._segment_keys
+    assert ("wst_train", "sc2", 3) in keys and len(keys) == 11  # Sc.1's 6 segments and Sc.2's 5
+    lift = ("wst_train", "sc2", 3)
+    for key in keys:  # every segment solved but the lift's entry
+        priority.record(key, key != lift)
+    for _ in range(6):
+        tasks[1].reset()
+        assert (tasks[1].scenario.name, tasks[1].index) == ("sc2", 3) and tasks[1]._segment == lift
+    priority._outcomes.clear()
+    # random actions, one rollout (a rollout's first reset drops the episodes in progress): episodes end
+    # (crash, stall) or reach their first subgoal
+    td = env.rollout(600, break_when_any_done=False)
+    ends = int(td["next", "done"].sum())
+    recorded = sum(n for n, _ in priority.table().values())
+    assert ends >= 1
+    assert ends <= recorded <= ends + base.num_envs  # once per episode: at its first goal or at its end
+    env.close()
