@@ -28,6 +28,16 @@ def test_failing_segments_are_drawn_more_and_a_solved_track_is_drawn_uniformly()
     assert p.table()["d"] == (4, 0.0)
 
 
+def test_the_failure_rates_are_reported_every_so_many_outcomes(capsys):
+    p = SegmentPriority(mix=0.5, window=4, report_every=3)
+    p.record(("wst_train", "sc2", 3), False)
+    p.record(("wst_train", "sc1", 0), True)
+    assert capsys.readouterr().out == ""
+    p.record(("wst_train", "sc2", 3), False)
+    out = capsys.readouterr().out
+    assert "after 3 training episodes" in out and "sc2/3: 1.00" in out and "sc1/0: 0.00" in out
+
+
 @pytest.mark.parametrize("mix, window, name", [(1.5, 20, "start_priority_mix"), (float("nan"), 20, "start_priority_mix"),
                                                (0.5, 0, "start_priority_window"), (0.5, 2.5, "start_priority_window")])
 def test_bad_priority_options_name_the_option(mix, window, name):

@@ -35,14 +35,16 @@ class SegmentPriority:
     A segment is any hashable key; :class:`~wcrl.tasks.navigation.NavigationTask` uses
     ``(world name, scenario name, subgoal index)``."""
 
-    def __init__(self, mix: float = 0.5, window: int = 20):
+    def __init__(self, mix: float = 0.5, window: int = 20, report_every: int | None = 1000):
         if not (isinstance(mix, (int, float)) and math.isfinite(mix) and 0.0 <= mix <= 1.0):
             raise ValueError(f"task.start_priority_mix must be a number in [0, 1], got {mix!r}")
         if not (isinstance(window, int) and not isinstance(window, bool) and window >= 1):
             raise ValueError(f"task.start_priority_window must be an integer >= 1, got {window!r}")
         self.mix = float(mix)
         self.window = window
+        self.report_every = report_every  # print the failure rates every this many outcomes (None: never)
         self._outcomes: dict = {}
+        self._recorded = 0
 
     def failure(self, key) -> float:
         """The segment's failure rate over its last ``window`` episodes (1.0 before its first)."""
@@ -65,6 +67,15 @@ class SegmentPriority:
         if d is None:
             d = self._outcomes[key] = deque(maxlen=self.window)
         d.append(1.0 if reached else 0.0)
+        self._recorded += 1
+        if self.report_every and self._recorded % self.report_every == 0:
+            print(self.report(), flush=True)  # the training log: what the draw favours now
+
+    def report(self) -> str:
+        """One line: the outcomes recorded so far and each segment's failure rate."""
+        rates = ", ".join(f"{'/'.join(str(p) for p in k[1:]) if isinstance(k, tuple) else k}: {f:.2f}"
+                          for k, (_, f) in sorted(self.table().items(), key=lambda kv: str(kv[0])))
+        return f"start_sampling=failure after {self._recorded} training episodes, failure rate per segment: {rates}"
 
     def table(self) -> dict:
         """{segment: (episodes counted, failure rate)}: what the draw is using now."""
