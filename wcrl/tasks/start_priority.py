@@ -35,7 +35,7 @@ class SegmentPriority:
     A segment is any hashable key; :class:`~wcrl.tasks.navigation.NavigationTask` uses
     ``(world name, scenario name, subgoal index)``."""
 
-    def __init__(self, mix: float = 0.5, window: int = 20, report_every: int | None = 1000):
+    def __init__(self, mix: float = 0.5, window: int = 20, report_every: int | None = 200):
         if not (isinstance(mix, (int, float)) and math.isfinite(mix) and 0.0 <= mix <= 1.0):
             raise ValueError(f"task.start_priority_mix must be a number in [0, 1], got {mix!r}")
         if not (isinstance(window, int) and not isinstance(window, bool) and window >= 1):
