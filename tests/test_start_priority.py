@@ -53,7 +53,7 @@ def test_an_unknown_start_sampling_names_the_option():
     assert TaskConfig.from_mapping({}).make_priority() is None  # the default is Sec. 3.5.1's uniform draw
 
 
-def test_the_chairs_share_the_counts_draw_the_failing_segment_and_record_each_episode_once():
+def test_the_chairs_share_the_counts_draw_the_failing_segment_and_count_every_segment_driven():
     from wcrl.config import compose
     from wcrl.envs import make_env
 
@@ -70,13 +70,26 @@ def test_the_chairs_share_the_counts_draw_the_failing_segment_and_record_each_ep
         priority.record(key, key != lift)
     for _ in range(6):
         tasks[1].reset()
-        assert (tasks[1].scenario.name, tasks[1].index) == ("sc2", 3) and tasks[1]._segment == lift
+        assert (tasks[1].scenario.name, tasks[1].index) == ("sc2", 3) and tasks[1]._counting
+    # a reading at the lift's goal counts for the lift's segment; a collision after it against the desk's
+    task = tasks[1]
+    reading = task.reset()
     priority._outcomes.clear()
-    # random actions, one rollout (a rollout's first reset drops the episodes in progress): episodes end
-    # (crash, stall) or reach their first subgoal
+    at_lift = dict(reading, true_pose=np.array([15.35, 2.95, 0.0]), contact=np.zeros_like(reading["contact"]),
+                   clearance=np.full_like(reading["clearance"], 1.0))
+    result = task.step(at_lift)
+    assert result.goal_reached and not result.terminated
+    assert priority.table() == {lift: (1, 0.0)}
+    result = task.step(dict(at_lift, contact=np.ones_like(reading["contact"])))
+    assert result.crash and result.terminated
+    assert priority.table() == {lift: (1, 0.0), ("wst_train", "sc2", 4): (1, 1.0)}
+    priority._outcomes.clear()
+    priority._recorded = 0
+    # random actions, one rollout: every subgoal reached counts for its segment and every episode that ends
+    # short of its last subgoal (crash, stall) counts against the segment it was on
     td = env.rollout(600, break_when_any_done=False)
-    ends = int(td["next", "done"].sum())
-    recorded = sum(n for n, _ in priority.table().values())
-    assert ends >= 1
-    assert ends <= recorded <= ends + base.num_envs  # once per episode: at its first goal or at its end
+    done, goal = td["next", "done"].reshape(-1), td["next", "goal_reached"].reshape(-1)
+    finished = int((done & goal).sum())  # an episode that ended by reaching its last subgoal
+    assert int(done.sum()) >= 1
+    assert priority._recorded == int(goal.sum()) + int(done.sum()) - finished
     env.close()

@@ -184,9 +184,9 @@ class NavigationTask:
         self._episodes = 0
         self._generated = None  # the GeneratedWorld the chair is in, if any
         self.start_pose: Pose2D | None = None  # set_start: evaluation resets start here (no jitter)
-        # start_sampling=failure: the shared outcome counts, and the segment this episode started in
+        # start_sampling=failure: the shared outcome counts; whether this episode's segments are counted
         self.priority = priority if priority is not None else self.cfg.make_priority()
-        self._segment = None
+        self._counting = False
         self._bind_world(sim.world)
         if self.cfg.scenario is not None and worlds is None:
             self.world.scenario(self.cfg.scenario)  # raises with the list of names
@@ -322,7 +322,7 @@ class NavigationTask:
     def reset(self) -> dict[str, np.ndarray]:
         """Start an episode; returns the simulator's reading (the task state is updated)."""
         self._maybe_switch_world()
-        self._segment = None
+        self._counting = False
         if self._generated is not None:
             scenario, pose = self._generated.episode(self.rng, self.sim.pose_is_free)
             k = 0
@@ -331,7 +331,7 @@ class NavigationTask:
             k = 0
         elif self.cfg.reset_mode == "train" and self.priority is not None:  # segments by their failure rate
             i = int(self.rng.choice(len(self._segments), p=self.priority.probabilities(self._segment_keys)))
-            (scenario, k), self._segment = self._segments[i], self._segment_keys[i]
+            (scenario, k), self._counting = self._segments[i], True
             pose, _ = self.train_start(scenario, k)
         elif self.cfg.reset_mode == "train":  # Sec. 3.5.1: a random scenario, subgoal and start pose along the track
             scenario = self._train_scenarios[int(self.rng.integers(len(self._train_scenarios)))]
@@ -391,6 +391,8 @@ class NavigationTask:
             reward = shared_control_reward(clearance, v_norm, crash or overturn, rcfg)
         finished = False
         if goal_reached:
+            if self._counting:  # each segment the episode drives, from its start or handed over
+                self.priority.record((self.world.name, self.scenario.name, self.index), True)
             self.index += 1
             finished = self.index >= len(self.subgoals)
             if not finished:  # new goal: restart the progress terms
@@ -409,8 +411,8 @@ class NavigationTask:
             reward = rcfg.stuck_reward
         terminated = crash or overturn or finished or stuck_end
         truncated = (not terminated) and (stuck or self.steps >= self.max_steps)
-        if self._segment is not None and (goal_reached or terminated or truncated):
-            self.priority.record(self._segment, goal_reached)  # the start segment's subgoal, or the end first
-            self._segment = None
+        if self._counting and (terminated or truncated) and not finished:  # the segment it was driving failed
+            self.priority.record((self.world.name, self.scenario.name, self.index), False)
+            self._counting = False
         self.goal_obs = self._goal_obs(reading)
         return StepResult(reward, terminated, truncated, goal_reached, crash, self.goal_obs, clearance, self.index)

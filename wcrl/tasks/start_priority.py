@@ -9,8 +9,10 @@ alone (``docs/results/approach/generalist_lift_finetune_5700k``), the generalist
 hand-over in under 100k steps, so the segment lacked data, not a skill the sensors cannot carry
 (docs/decisions.md "Where the lift is handed over").
 
-``failure`` keeps, per segment, the outcomes of its last ``start_priority_window`` training episodes
-(1: the episode reached the segment's subgoal; 0: it ended first: crash, stall, step limit) and draws
+``failure`` keeps, per segment, its last ``start_priority_window`` outcomes in training episodes on the
+track, whether the segment was the episode's start or was handed over on reaching the previous subgoal, as in
+evaluation (1: the chair reached the segment's subgoal; 0: the episode ended on it: crash, stall, step limit),
+and draws
 a segment with probability ``mix / n + (1 - mix) * f_i / sum(f)``, where ``f_i`` is the segment's
 failure rate (1 while it has no outcome yet) and ``mix`` is ``start_priority_mix``; when every
 segment succeeds the draw is uniform. This is prioritised level replay's idea (Jiang, Grefenstette
