@@ -12,8 +12,7 @@ hand-over in under 100k steps, so the segment lacked data, not a skill the senso
 ``failure`` keeps, per segment, its last ``start_priority_window`` outcomes in training episodes on the
 track, whether the segment was the episode's start or was handed over on reaching the previous subgoal, as in
 evaluation (1: the chair reached the segment's subgoal; 0: the episode ended on it: crash, stall, step limit),
-and draws
-a segment with probability ``mix / n + (1 - mix) * f_i / sum(f)``, where ``f_i`` is the segment's
+and draws a segment with probability ``mix / n + (1 - mix) * f_i / sum(f)``, where ``f_i`` is the segment's
 failure rate (1 while it has no outcome yet) and ``mix`` is ``start_priority_mix``; when every
 segment succeeds the draw is uniform. This is prioritised level replay's idea (Jiang, Grefenstette
 and Rocktaschel, 2021) with the failure rate as the score. The start pose within the segment is drawn
@@ -49,7 +48,7 @@ class SegmentPriority:
         self._recorded = 0
 
     def failure(self, key) -> float:
-        """The segment's failure rate over its last ``window`` episodes (1.0 before its first)."""
+        """The segment's failure rate over its last ``window`` attempts (1.0 before its first)."""
         d = self._outcomes.get(key)
         return 1.0 if not d else 1.0 - sum(d) / len(d)
 
@@ -64,7 +63,7 @@ class SegmentPriority:
         return self.mix * uniform + (1.0 - self.mix) * f / total
 
     def record(self, key, reached: bool) -> None:
-        """One training episode that started in segment ``key`` reached its subgoal (or did not)."""
+        """One attempt at segment ``key`` (from a training start or handed over) reached its subgoal, or not."""
         d = self._outcomes.get(key)
         if d is None:
             d = self._outcomes[key] = deque(maxlen=self.window)
@@ -80,5 +79,5 @@ class SegmentPriority:
         return f"start_sampling=failure after {self._recorded} training episodes, failure rate per segment: {rates}"
 
     def table(self) -> dict:
-        """{segment: (episodes counted, failure rate)}: what the draw is using now."""
+        """{segment: (attempts in the window, failure rate)}: what the draw is using now."""
         return {k: (len(d), self.failure(k)) for k, d in self._outcomes.items()}
