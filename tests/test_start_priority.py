@@ -35,7 +35,7 @@ def test_the_failure_rates_are_reported_every_so_many_outcomes(capsys):
     assert capsys.readouterr().out == ""
     p.record(("wst_train", "sc2", 3), False)
     out = capsys.readouterr().out
-    assert "after 3 training episodes" in out and "sc2/3: 1.00" in out and "sc1/0: 0.00" in out
+    assert "after 3 segment attempts" in out and "sc2/3: 1.00" in out and "sc1/0: 0.00" in out
 
 
 @pytest.mark.parametrize("mix, window, name", [(1.5, 20, "start_priority_mix"), (float("nan"), 20, "start_priority_mix"),

@@ -76,7 +76,7 @@ class SegmentPriority:
         """One line: the outcomes recorded so far and each segment's failure rate."""
         rates = ", ".join(f"{'/'.join(str(p) for p in k[1:]) if isinstance(k, tuple) else k}: {f:.2f}"
                           for k, (_, f) in sorted(self.table().items(), key=lambda kv: str(kv[0])))
-        return f"start_sampling=failure after {self._recorded} training episodes, failure rate per segment: {rates}"
+        return f"start_sampling=failure after {self._recorded} segment attempts, failure rate per segment: {rates}"
 
     def table(self) -> dict:
         """{segment: (attempts in the window, failure rate)}: what the draw is using now."""
