@@ -169,6 +169,9 @@ def test_approach_rolls_out_from_poses_on_the_path_around_the_previous_subgoal(t
                               stochastic=False, out=str(tmp_path))
     m = run_approach(args)
     assert m["segment"] == "sc2_from4" and m["goal"] == pytest.approx(sc2.subgoals[3])
+    first = run_approach(argparse.Namespace(**{**vars(args), "subgoal": 1, "arcs": [0.0], "out": str(tmp_path / "first")}))
+    assert first["segment"] == "sc2" and first["goal"] == pytest.approx(sc2.subgoals[0])  # from the scenario's start
+    assert first["rows"][0.0]["path_pose"][:2] == pytest.approx((sc2.start.x, sc2.start.y), abs=1e-3)
     for r in m["rows"].values():
         assert r["n"] + r["no_free_pose"] == 2
         assert r["reached"] + r["crash"] + r["stuck"] + r["timeout"] == r["n"]

@@ -17,7 +17,9 @@ or runs out of ``--max-steps`` (timeout). Writes ``<out>/approach.md`` (per offs
 its 95 % Wilson interval, the other endings) and ``approach.json``.
 
 Used for the lift (docs/decisions.md "Why the chair circles in front of the lift"): whether a policy that
-enters from its training starts also enters from where the track hands it the lift's goal.
+enters from its training starts also enters from where the track hands it the lift's goal. ``--subgoal 1`` is the
+scenario's first segment, from poses along the path after its start (Sc.2's door: docs/decisions.md "Where the
+lift is handed over").
 """
 from __future__ import annotations
 
@@ -82,7 +84,8 @@ def measure_approach(checkpoint: str, scenario: str, subgoal: int, arcs, episode
     from wcrl.config import compose
     from wcrl.eval import end_reason, load_parts
 
-    segment = f"{scenario}_from{int(subgoal)}"
+    # the first segment is the scenario itself (its start, then subgoal 1); later ones are its _from<k> segments
+    segment = scenario if int(subgoal) == 1 else f"{scenario}_from{int(subgoal)}"
     env, parts, _ = load_parts(checkpoint, compose("config", [f"world={world}"]).world,
                                  {"reset_mode": "eval", "max_steps": int(max_steps)}, None, seed=int(seed))
     try:
