@@ -98,8 +98,7 @@ class WheelchairEnv(EnvBase):
         task = task if isinstance(task, TaskConfig) else TaskConfig.from_mapping(task)
         reward = reward if isinstance(reward, RewardConfig) else RewardConfig.from_mapping(reward)
         self.sims = [WheelchairSim(world, robot, sensors, physics, randomization, seed=0) for _ in range(self.num_envs)]
-        priority = task.make_priority()  # start_sampling=failure: one set of segment counts for all chairs
-        self.tasks = [NavigationTask(sim, dataclasses.replace(task), reward, worlds, priority) for sim in self.sims]
+        self.tasks = [NavigationTask(sim, dataclasses.replace(task), reward, worlds) for sim in self.sims]
         self.sim, self.task = self.sims[0], self.tasks[0]
         self.range_keys = list(sensors)
         self._last: list[tuple] = [None] * self.num_envs

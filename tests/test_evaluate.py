@@ -168,7 +168,7 @@ def _nested_layout(cfg):
 @pytest.mark.slow
 def test_old_checkpoint_with_removed_start_settings_evaluates_on_any_world(tiny_checkpoint, tmp_path):
     """A checkpoint written before the start-distribution settings were removed (it stores
-    train_scenario_weights / handover_start_p / ...) and before the task options moved from
+    train_scenario_weights / handover_start_p / start_sampling ...) and before the task options moved from
     ``task.task.*`` to ``task.*`` loads on the unseen world by name and by world.file=<path>: its
     config is lifted to the current layout (wcrl.config.lift_task_keys) and the removed keys are
     dropped (wcrl.tasks.navigation.REMOVED_TASK_KEYS)."""
@@ -182,6 +182,8 @@ def test_old_checkpoint_with_removed_start_settings_evaluates_on_any_world(tiny_
     cfg.task.task.train_scenario_weights = {"sc1": 1, "sc2": 2}
     cfg.task.task.train_subgoal_weights = {"sc2": [4, 1, 1, 3, 1]}
     cfg.task.task.handover_start_p = 0.5
+    cfg.task.task.start_sampling = "failure"  # removed 2026-12-24 with start_priority_mix / _window
+    cfg.task.task.start_priority_mix = 0.5
     ckpt["config"] = OmegaConf.to_yaml(cfg)
     path = tmp_path / "weighted.pt"
     save_checkpoint(ckpt, path)

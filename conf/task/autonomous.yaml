@@ -15,10 +15,6 @@ start_lateral_jitter: 0.15
 start_yaw_jitter_deg: 30.0
 start_goal_clearance: 1.0
 start_at_handover: false     # true: starts for subgoal k > 1 begin where the path enters subgoal k-1's goal circle
-start_sampling: uniform       # uniform: Sec. 3.5.1's random scenario and subgoal | failure: a segment (scenario,
-                              #   subgoal) drawn by its recent failure rate (wcrl/tasks/start_priority.py)
-start_priority_mix: 0.5       # failure: the share of the draw that stays uniform
-start_priority_window: 20     # failure: attempts remembered per segment (from its start or handed over)
                              #   (where evaluation hands the segment over; docs/decisions.md "Where the lift is handed over")
 arena_clearance: 0.9
 eval_start_jitter: 0.0

@@ -34,7 +34,6 @@ from ..sim.simulator import WheelchairSim
 from ..sim.world import Pose2D, Scenario
 from ..sim.world import World
 from .rewards import RewardConfig, autonomous_reward, shared_control_reward
-from .start_priority import START_SAMPLING, SegmentPriority
 
 
 @dataclass
@@ -69,11 +68,14 @@ class WorldMix:
 
 #: start-distribution experiments removed on 2026-12-17 (hand-over and mid-turn starts, starts before the
 #: previous subgoal, scenario / subgoal weights, scenario-start probability: the procedural worlds and the
-#: sized lift replaced them, docs/decisions.md). Stored configs of older checkpoints still carry them:
-#: they are dropped on load (they only shaped training starts, never what a policy sees or does).
+#: sized lift replaced them, docs/decisions.md) and on 2026-12-24 (``start_sampling=failure``, segments drawn
+#: by their failure rate: no gain at the lift in two runs, docs/decisions.md "Where the lift is handed over").
+#: Stored configs of older checkpoints still carry them: they are dropped on load (they only shaped training
+#: starts, never what a policy sees or does).
 REMOVED_TASK_KEYS = frozenset({
     "start_before_previous", "handover_start_p", "handover_pool_size", "turn_start_p", "turn_start_min_deg",
     "turn_start_jitter", "train_scenario_weights", "train_subgoal_weights", "train_scenario_start_p",
+    "start_sampling", "start_priority_mix", "start_priority_window",
 })
 
 
@@ -125,9 +127,6 @@ class TaskConfig:
     start_at_handover: bool = False  # starts for subgoal k > 1 begin where the path enters subgoal k-1's goal
     #   circle (where evaluation hands the segment over), not at subgoal k-1 (docs/decisions.md "Where the
     #   lift is handed over")
-    start_sampling: str = "uniform"  # uniform (Sec. 3.5.1) | failure: segments drawn by their recent failure rate
-    start_priority_mix: float = 0.5  # failure: the share of the draw that stays uniform (tasks/start_priority.py)
-    start_priority_window: int = 20  # failure: outcomes remembered per segment
     arena_clearance: float = 0.9  # m: start and goals this far from arena obstacles
     eval_start_jitter: float = 0.0  # m: eval resets move the scenario start by up to this (x and y)
     eval_yaw_jitter_deg: float = 0.0  # eval resets turn the start by up to this
@@ -144,17 +143,7 @@ class TaskConfig:
             raise ValueError(f"unknown pose_source {out.pose_source!r}; expected 'odometry' or 'ground_truth'")
         if out.stuck_steps < 1:
             raise ValueError("stuck_steps must be >= 1")
-        if out.start_sampling not in START_SAMPLING:
-            raise ValueError(f"unknown task.start_sampling {out.start_sampling!r}; expected one of {list(START_SAMPLING)}")
-        SegmentPriority(out.start_priority_mix, out.start_priority_window)  # raises on a bad mix or window
         return out
-
-    def make_priority(self) -> SegmentPriority | None:
-        """The :class:`SegmentPriority` that ``start_sampling=failure`` asks for (None for uniform); one
-        is shared by the chairs of a batched env."""
-        if self.start_sampling != "failure":
-            return None
-        return SegmentPriority(self.start_priority_mix, self.start_priority_window)
 
 
 @dataclass
@@ -173,7 +162,7 @@ class NavigationTask:
     """Subgoal progression, resets, reward and termination over a :class:`WheelchairSim`."""
 
     def __init__(self, sim: WheelchairSim, task: TaskConfig | None = None, reward: RewardConfig | None = None,
-                 worlds: WorldMix | None = None, priority: SegmentPriority | None = None):
+                 worlds: WorldMix | None = None):
         self.sim = sim
         self.cfg = task or TaskConfig()
         self.reward_cfg = reward or RewardConfig()
@@ -184,9 +173,6 @@ class NavigationTask:
         self._episodes = 0
         self._generated = None  # the GeneratedWorld the chair is in, if any
         self.start_pose: Pose2D | None = None  # set_start: evaluation resets start here (no jitter)
-        # start_sampling=failure: the shared outcome counts; whether this episode's segments are counted
-        self.priority = priority if priority is not None else self.cfg.make_priority()
-        self._counting = False
         self._bind_world(sim.world)
         if self.cfg.scenario is not None and worlds is None:
             self.world.scenario(self.cfg.scenario)  # raises with the list of names
@@ -197,8 +183,6 @@ class NavigationTask:
         self._generated = generated
         self.max_steps = self.cfg.max_steps or world.max_steps
         self._train_scenarios = [s for s in world.scenarios if s.train] or list(world.scenarios)
-        self._segments = [(s, k) for s in self._train_scenarios for k in range(len(s.subgoals))]
-        self._segment_keys = [(world.name, s.name, k) for s, k in self._segments]
         self.scenario: Scenario = world.scenarios[0]
         self.subgoals: list[tuple[float, float]] = list(self.scenario.subgoals)
         self.index = 0
@@ -322,17 +306,12 @@ class NavigationTask:
     def reset(self) -> dict[str, np.ndarray]:
         """Start an episode; returns the simulator's reading (the task state is updated)."""
         self._maybe_switch_world()
-        self._counting = False
         if self._generated is not None:
             scenario, pose = self._generated.episode(self.rng, self.sim.pose_is_free)
             k = 0
         elif self.world.procedural is not None:
             scenario, pose = self._arena_episode()
             k = 0
-        elif self.cfg.reset_mode == "train" and self.priority is not None:  # segments by their failure rate
-            i = int(self.rng.choice(len(self._segments), p=self.priority.probabilities(self._segment_keys)))
-            (scenario, k), self._counting = self._segments[i], True
-            pose, _ = self.train_start(scenario, k)
         elif self.cfg.reset_mode == "train":  # Sec. 3.5.1: a random scenario, subgoal and start pose along the track
             scenario = self._train_scenarios[int(self.rng.integers(len(self._train_scenarios)))]
             k = int(self.rng.integers(len(scenario.subgoals)))
@@ -391,8 +370,6 @@ class NavigationTask:
             reward = shared_control_reward(clearance, v_norm, crash or overturn, rcfg)
         finished = False
         if goal_reached:
-            if self._counting:  # each segment the episode drives, from its start or handed over
-                self.priority.record((self.world.name, self.scenario.name, self.index), True)
             self.index += 1
             finished = self.index >= len(self.subgoals)
             if not finished:  # new goal: restart the progress terms
@@ -411,8 +388,5 @@ class NavigationTask:
             reward = rcfg.stuck_reward
         terminated = crash or overturn or finished or stuck_end
         truncated = (not terminated) and (stuck or self.steps >= self.max_steps)
-        if self._counting and (terminated or truncated) and not finished:  # the segment it was driving failed
-            self.priority.record((self.world.name, self.scenario.name, self.index), False)
-            self._counting = False
         self.goal_obs = self._goal_obs(reading)
         return StepResult(reward, terminated, truncated, goal_reached, crash, self.goal_obs, clearance, self.index)
