@@ -159,10 +159,15 @@ def test_table4_from_pools_seeds_marks_missing_and_judges_the_claims(tmp_path, m
     cell.write_text(json.dumps(stale))
     main([*args, "--only", "fig4_7"])
     assert len(calls) == 13 and json.loads(cell.read_text())["settings"]["user_model"] == "policies/generalist/policy.pt"
+    assert json.loads(cell.read_text())["settings"]["user_model_sha256"] == chapter4.file_sha256(
+        ROOT / "policies/generalist/policy.pt")
+    (sweep / "0_seed0" / "checkpoints" / "best.pt").write_bytes(b"retrained")  # the same path, another model
+    main([*args, "--only", "fig4_7"])
+    assert len(calls) == 17  # its four cells rerun, the other runs' cached
     main([*args[:4], "5", *args[5:], "--variants", "uc_sac_laggy_norisk"])
-    assert len(calls) == 17  # other settings: rerun
+    assert len(calls) == 21  # other settings: rerun
     main([*args[:4], "7", *args[5:], "--variants", "uc_sac_laggy_norisk", "--users", "laggy"])
-    assert len(calls) == 18 and calls[-1][1] == "laggy"  # --users: only that column's cell
+    assert len(calls) == 22 and calls[-1][1] == "laggy"  # --users: only that column's cell
     with pytest.raises(SystemExit, match="--users"):
         main([*args, "--only", "fig4_7", "--users", "wobbly"])
 
@@ -176,6 +181,7 @@ def test_table4_from_pools_seeds_marks_missing_and_judges_the_claims(tmp_path, m
 
     pol = tmp_path / "shipped"
     pol.mkdir()
+    (pol / "policy.pt").write_bytes(b"")  # read for its digest only (the evaluation is faked)
     monkeypatch.setattr(chapter4, "load_manifest", lambda path: {"sac_agreeability_laggy": str(pol / "policy.pt")})
     texts = main([*args, "--only", "table4_2", "--shipped-fallback"])
     row = next(line for line in texts["table4_2"].splitlines() if line.startswith("| original SAC + agreeability |"))

@@ -119,10 +119,14 @@ def test_autonomous_user_is_frozen_and_stochastic(cfg):
         a, b = user.command(obs), user.command(obs)
         assert not torch.equal(a, b) and not torch.equal(a, det)
         assert (a.abs() <= 1).all()
-        # samples are tanh(loc + scale eps): unbiased in pre-tanh space around loc
+        # samples are tanh(loc + scale eps): unbiased in pre-tanh space around loc, where tanh does not
+        # saturate in float32 (random observations drive some pre-tanh means far out: |loc| > 3 for 12-19 %
+        # of the values with the 4.65M generalist)
         loc, scale = user._net(obs)
         z = (torch.atanh(a.clamp(-1 + 1e-6, 1 - 1e-6)) - loc) / scale
-        assert abs(z.mean().item()) < 0.15 and abs(z.std().item() - 1) < 0.15
+        inside = loc.abs() < 3
+        assert inside.float().mean() > 0.5
+        assert abs(z[inside].mean().item()) < 0.15 and abs(z[inside].std().item() - 1) < 0.15
     finally:
         _close(env)
 
@@ -267,12 +271,12 @@ def test_passthrough_policy_executes_user_command(cfg):
 
 def test_user_checkpoint_trained_at_5hz_is_refused(tmp_path):
     """task.action_repeat was removed: a user-model checkpoint trained with action_repeat 4 raises a
-    clear error naming the option; the default user (its stored config has action_repeat: 1) loads."""
+    clear error naming the option; the default user (its stored config has action_repeat: 1 or none) loads."""
     from wcrl.checkpoint import load_checkpoint, save_checkpoint
 
     ckpt = load_checkpoint(CKPT)
     cfg = OmegaConf.create(ckpt["config"])
-    assert cfg.task.action_repeat == 1
+    assert OmegaConf.select(cfg, "task.action_repeat", default=1) == 1
     cfg.task.action_repeat = 4
     payload = {k: v for k, v in ckpt.items() if k != "sha256"}
     payload["config"] = OmegaConf.to_yaml(cfg)

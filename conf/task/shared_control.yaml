@@ -18,8 +18,8 @@ reward:
                                #   the 0.13 m a 0.9 m door leaves each side; also the risk's (Eq. 4.10-4.11)
   l_v: 0.2                     # crash_reward (-100) and the rest: autonomous.yaml's
 # The simulated user's clean command (Sec. 4.2): the frozen autonomous SAC policy, the Chapter 3
-# generalist (issue 17: it ties policies/sac_wst on the combined track, 0.545 of the goals sampled, and
-# is the one trained in the buildings the assistive agents train in; docs/decisions.md). A relative
+# generalist (issue 17: the best Chapter 3 policy on the track, its 4.65M state since 2026-12-24, and the
+# one trained in the buildings the assistive agents train in; docs/results/chapter4.md). A relative
 # checkpoint path is tried against the working directory, Hydra's original working directory and
 # the wcrl project root. deterministic: false = the stochastic policy (the thesis's user).
 user_model:

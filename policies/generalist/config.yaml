@@ -92,7 +92,6 @@ task:
   arena_clearance: 0.9
   eval_start_jitter: 0.0
   eval_yaw_jitter_deg: 0.0
-  action_repeat: 1
   reward:
     mode: autonomous
     l_d: 5.0
@@ -107,7 +106,7 @@ task:
     goal_reward: 100.0
     time_penalty: -0.1
     crash_reward: -100.0
-    stuck_reward: -50.0
+    stuck_reward: -100.0
 seed: 0
 algo:
   name: sac
@@ -128,7 +127,7 @@ algo:
   tau: 0.005
   lr: 0.0003
 train:
-  total_steps: 3000000
+  total_steps: 6000000
   num_envs: 8
   frames_per_batch: 64
   init_random_steps: 5000
@@ -141,10 +140,12 @@ train:
     wst_train: 0.3
   grad_clip: null
   eval_every: 25000
-  eval_episodes: 6
+  eval_episodes: 8
   eval_scenarios:
   - sc1
   - sc2
+  - sc2_from4
+  - sc2_from5
   eval_start_jitter: 0.1
   eval_yaw_jitter_deg: 5.0
   best_metric:

@@ -465,15 +465,31 @@ def settings(checkpoint: str, args, user_model: str | None = None) -> dict:
     """What a cell is run with; a cached cell is reused only with the same (a cell of before they were
     recorded: always). The checkpoints relative to the repository when they are in it; ``user_model``
     is the simulated user's autonomous policy (``task.user_model.checkpoint``), which every cell's
-    user drives with, so a cell of another user model is run again."""
+    user drives with, so a cell of another user model is run again. Each file is also recorded by the
+    SHA-256 of its bytes: a checkpoint replaced at the same path (a policy shipped again) reruns the cell."""
     ckpt = checkpoint if checkpoint in BUILTIN else _repo_path(checkpoint)
     out = {"checkpoint": ckpt, "episodes": args.episodes, "max_steps": getattr(args, "max_steps", None),
            "num_envs": args.num_envs, "seed": args.seed}
+    if checkpoint not in BUILTIN and Path(checkpoint).is_file():  # a missing one fails where it is evaluated
+        out["checkpoint_sha256"] = file_sha256(checkpoint)
     if user_model is not None:
         from ..eval.checkpoints import resolve_checkpoint_path
 
-        out["user_model"] = _repo_path(str(resolve_checkpoint_path(user_model)))
+        resolved = resolve_checkpoint_path(user_model)
+        out["user_model"] = _repo_path(str(resolved))
+        out["user_model_sha256"] = file_sha256(resolved)
     return out
+
+
+def file_sha256(path) -> str:
+    """SHA-256 (hex) of a file's bytes, read in 1 MiB blocks."""
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 def run_cell(variant: str, user: str, checkpoint: str, args, cells: Path) -> dict:
