@@ -319,7 +319,9 @@ def test_table4_cli_from_cached_cells(tmp_path, monkeypatch):
     texts = main(["table4", "--only", "table4_3", "--out", str(out)])
     assert set(texts) == {"table4_3"} and (out / "table4_3.md").read_text().endswith(texts["table4_3"])
     assert "Wilson" in (out / "table4_3.md").read_text()
-    assert json.loads((pol / "provenance.json").read_text())["evaluation_shared"]["command"] == "python -m wcrl.reproduce table4"
+    shared = json.loads((pol / "provenance.json").read_text())["evaluation_shared"]
+    assert shared["command"] == "python -m wcrl.reproduce table4"
+    assert shared["user_model"] is None  # cells of before the settings were recorded: no user model known
 
 
 def test_fig4_3_and_table5_5_tables():

@@ -539,12 +539,16 @@ def run_shipped(variant: str, manifest: dict, args, cells: Path) -> None:
     """Every user's cell of a built-in variant or a ``policies/manifest.yaml`` entry into ``cells``; a
     shipped model's evaluation also goes into its ``provenance.json``."""
     ckpt = variant if variant in BUILTIN else str(ROOT / manifest[variant])
-    results = {u: run_cell(variant, u, ckpt, args, cells)["summary"] for u in USERS}
+    done = {u: run_cell(variant, u, ckpt, args, cells) for u in USERS}
+    results = {u: c["summary"] for u, c in done.items()}
     prov = Path(ckpt).parent / "provenance.json"
     if variant not in BUILTIN and prov.exists():
         p = json.loads(prov.read_text())
+        used = done[USERS[0]].get("settings", {})  # the simulated user's checkpoint the cells were run with
         p["evaluation_shared"] = {"scenario": "wst_train combined (11 goals)", "episodes": results[USERS[0]]["episodes"],
-                                  "seed": args.seed, "command": "python -m wcrl.reproduce table4", "summary": results}
+                                  "seed": args.seed, "command": "python -m wcrl.reproduce table4",
+                                  "user_model": used.get("user_model"), "user_model_sha256": used.get("user_model_sha256"),
+                                  "summary": results}
         prov.write_text(json.dumps(p, indent=2))
 
 
