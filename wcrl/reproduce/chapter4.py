@@ -482,14 +482,11 @@ def settings(checkpoint: str, args, user_model: str | None = None) -> dict:
 
 
 def file_sha256(path) -> str:
-    """SHA-256 (hex) of a file's bytes, read in 1 MiB blocks."""
+    """SHA-256 (hex) of a file's bytes (``hashlib.file_digest``)."""
     import hashlib
 
-    h = hashlib.sha256()
     with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
+        return hashlib.file_digest(f, "sha256").hexdigest()
 
 
 def run_cell(variant: str, user: str, checkpoint: str, args, cells: Path) -> dict:
