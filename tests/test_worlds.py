@@ -148,8 +148,9 @@ def test_wst_train_covers_the_11_tasks(worlds):
     world = worlds["wst_train"]
     tasks = sorted(t for sc in world.scenarios if sc.train for t in sc.tasks)
     assert tasks == list(range(1, 12))
-    combined = [sc for sc in world.scenarios if not sc.train]
-    assert combined and sorted(combined[0].tasks) == list(range(1, 12))
+    combined = [sc for sc in world.scenarios if sc.name == "combined"]
+    assert combined and not combined[0].train and sorted(combined[0].tasks) == list(range(1, 12))
+    assert not world.scenario("link").train  # the thesis's protocol trains on Sc.1 and Sc.2 only
 
 
 def test_wst_train_ramps_and_doors(worlds):

@@ -19,6 +19,9 @@ start_at_handover: false     # true: starts for subgoal k > 1 begin where the pa
 arena_clearance: 0.9
 eval_start_jitter: 0.0
 eval_yaw_jitter_deg: 0.0
+scenario_weights: null       # {name: weight}: training resets draw the world's scenarios by these weights,
+                             #   train: false ones included (the generalist's, conf/experiment/generalist.yaml);
+                             #   null: the world's train: true scenarios uniformly
 reward:
   mode: autonomous
   l_d: 5.0

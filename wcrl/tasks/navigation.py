@@ -130,6 +130,8 @@ class TaskConfig:
     arena_clearance: float = 0.9  # m: start and goals this far from arena obstacles
     eval_start_jitter: float = 0.0  # m: eval resets move the scenario start by up to this (x and y)
     eval_yaw_jitter_deg: float = 0.0  # eval resets turn the start by up to this
+    scenario_weights: dict[str, float] | None = None  # training resets draw the scenario by these weights
+    #   (names of the world's scenarios, ``train: false`` ones included); None: its ``train: true`` ones uniformly
 
     @classmethod
     def from_mapping(cls, cfg):
@@ -143,7 +145,23 @@ class TaskConfig:
             raise ValueError(f"unknown pose_source {out.pose_source!r}; expected 'odometry' or 'ground_truth'")
         if out.stuck_steps < 1:
             raise ValueError("stuck_steps must be >= 1")
+        if out.scenario_weights is not None:
+            out.scenario_weights = _check_scenario_weights(out.scenario_weights)
         return out
+
+
+def _check_scenario_weights(weights) -> dict[str, float]:
+    """``task.scenario_weights`` as a plain ``{name: weight}``: finite weights >= 0, at least one > 0."""
+    if not hasattr(weights, "items"):
+        raise ValueError(f"task.scenario_weights must map scenario names to weights, got {weights!r}")
+    out = {}
+    for name, w in weights.items():
+        if isinstance(w, bool) or not isinstance(w, (int, float)) or not math.isfinite(w) or w < 0:
+            raise ValueError(f"task.scenario_weights[{name!r}] must be a finite number >= 0, got {w!r}")
+        out[str(name)] = float(w)
+    if not out or sum(out.values()) <= 0:
+        raise ValueError(f"task.scenario_weights needs at least one weight > 0, got {dict(out)}")
+    return out
 
 
 @dataclass
@@ -182,11 +200,31 @@ class NavigationTask:
         self.world = world
         self._generated = generated
         self.max_steps = self.cfg.max_steps or world.max_steps
-        self._train_scenarios = [s for s in world.scenarios if s.train] or list(world.scenarios)
+        self._train_scenarios, self._train_p = self._training_draw(world, generated)
         self.scenario: Scenario = world.scenarios[0]
         self.subgoals: list[tuple[float, float]] = list(self.scenario.subgoals)
         self.index = 0
         self._ranges: dict[tuple[str, int], tuple[float, float, float]] = {}
+
+    def _training_draw(self, world: World, generated) -> tuple[list[Scenario], np.ndarray | None]:
+        """The scenarios training resets draw from and their probabilities (``None``: uniform). With
+        ``task.scenario_weights``, a declarative world that holds every named scenario draws them by weight;
+        one that holds none of them (another world of ``train.worlds``, a generated one) keeps its
+        ``train: true`` scenarios; one that holds only some raises, naming the missing ones."""
+        default = [s for s in world.scenarios if s.train] or list(world.scenarios)
+        weights = self.cfg.scenario_weights
+        if not weights or generated is not None or world.procedural is not None:
+            return default, None
+        names = [s.name for s in world.scenarios]
+        missing = [n for n in weights if n not in names]
+        if len(missing) == len(weights) and self.worlds is not None:
+            return default, None
+        if missing:
+            raise ValueError(f"task.scenario_weights names {missing}, not scenarios of world {world.name!r} "
+                             f"(its scenarios: {names})")
+        chosen = [world.scenario(n) for n, w in weights.items() if w > 0]
+        p = np.array([weights[s.name] for s in chosen], dtype=float)
+        return chosen, p / p.sum()
 
     def _maybe_switch_world(self) -> None:
         """Every ``regenerate_every`` episodes, draw this chair's world from the mix (rebuilding its
@@ -313,7 +351,10 @@ class NavigationTask:
             scenario, pose = self._arena_episode()
             k = 0
         elif self.cfg.reset_mode == "train":  # Sec. 3.5.1: a random scenario, subgoal and start pose along the track
-            scenario = self._train_scenarios[int(self.rng.integers(len(self._train_scenarios)))]
+            if self._train_p is None:
+                scenario = self._train_scenarios[int(self.rng.integers(len(self._train_scenarios)))]
+            else:
+                scenario = self._train_scenarios[int(self.rng.choice(len(self._train_scenarios), p=self._train_p))]
             k = int(self.rng.integers(len(scenario.subgoals)))
             pose, _ = self.train_start(scenario, k)
         else:

@@ -82,6 +82,16 @@ scenarios:
            [10.45, 4.9], [10.48, 4.64], [10.58, 4.4], [10.74, 4.19], [11.69, 3.24], [11.9, 3.08],
            [12.14, 2.98], [12.4, 2.95], [13.8, 2.95], [14.9, 2.95], [14.88, 3.03], [13.8, 2.95],
            [10.85, 2.8]]
+  # link: from Sc.1's last subgoal (the ramp foot, facing south) down corridor B, the turn in place 1 m before the
+  # task 7 door and through it to Sc.2's first subgoal: the combined scenario's one stretch that neither Sc.1 nor
+  # Sc.2 holds. Not a WST task and not drawn by the thesis's protocol (train: false); the generalist trains on it
+  # (task.scenario_weights, docs/decisions.md "The link between Sc.1 and Sc.2").
+  - name: link
+    train: false
+    start: {x: 6.75, y: 5.7, yaw_deg: -90}
+    subgoals: [[8.85, 5.2]]
+    path: [[6.75, 5.7], [6.7, 5.35], [6.58, 4.85], [6.5, 3.74], [6.7, 3.85], [7.55, 3.85], [8.5, 3.85],
+           [8.8, 3.78], [8.85, 5.2]]
   # combined: sc1's path, then down corridor B to the turn in place at (6.5, 3.74) (the chair stops
   # on the door's centre line, 1 m before the door), then sc2's path from the door on.
   - name: combined
