@@ -15,11 +15,6 @@ train:
 task:
   reward:
     stuck_reward: -100.0
-  # on the track, the link from Sc.1's end down corridor B and through the task 7 door (wcrl/worlds/wst_train.yaml
-  # scenario `link`, train: false) beside Sc.1 and Sc.2: the combined scenario, the Chapter 4 user's task, holds it
-  # and no training start did (docs/decisions.md "The link between Sc.1 and Sc.2"); from 4.65M of seed 0's run
-  # (2026-12-24)
-  scenario_weights: {sc1: 1.0, sc2: 1.0, link: 0.5}
 hydra:
   run:
     dir: outputs/train/generalist_${algo.name}/${now:%Y-%m-%d_%H-%M-%S}_seed${seed}

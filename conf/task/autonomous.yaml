@@ -20,7 +20,7 @@ arena_clearance: 0.9
 eval_start_jitter: 0.0
 eval_yaw_jitter_deg: 0.0
 scenario_weights: null       # {name: weight}: training resets draw the world's scenarios by these weights,
-                             #   train: false ones included (the generalist's, conf/experiment/generalist.yaml);
+                             #   train: false ones included (e.g. {sc1: 1.0, sc2: 1.0, link: 0.5} on wst_train);
                              #   null: the world's train: true scenarios uniformly
 reward:
   mode: autonomous

@@ -84,8 +84,8 @@ scenarios:
            [10.85, 2.8]]
   # link: from Sc.1's last subgoal (the ramp foot, facing south) down corridor B, the turn in place 1 m before the
   # task 7 door and through it to Sc.2's first subgoal: the combined scenario's one stretch that neither Sc.1 nor
-  # Sc.2 holds. Not a WST task and not drawn by the thesis's protocol (train: false); the generalist trains on it
-  # (task.scenario_weights, docs/decisions.md "The link between Sc.1 and Sc.2").
+  # Sc.2 holds. Not a WST task and not drawn by the thesis's protocol (train: false); a run trains on it with
+  # task.scenario_weights (docs/decisions.md "The link between Sc.1 and Sc.2": not learnt by a resumed generalist).
   - name: link
     train: false
     start: {x: 6.75, y: 5.7, yaw_deg: -90}
