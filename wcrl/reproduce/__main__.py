@@ -87,7 +87,7 @@ def parser() -> argparse.ArgumentParser:
                         "multirun/train/<algo>/<date>/) or one run dir: every seed of every variant is evaluated, the "
                         "rates pooled over the seeds with their spread")
     p.add_argument("--users", default=None,
-                   help="with --from: evaluate only these users' cells of the runs, e.g. laggy (default: all four; the "
+                   help="with --from: evaluate only these users' cells of the runs, comma-separated, e.g. laggy or optimal,shaky (default: all four; the "
                         "others show 'not run' unless cached)")
     p.add_argument("--shipped-fallback", action="store_true",
                    help="with --from: a variant the folder lacks is evaluated from its policies/manifest.yaml checkpoint "

@@ -1,0 +1,9 @@
+- seed=1
+- algo=dqn
+- train.total_steps=1000000
+- train.keep_every=50000
+- train.progress_bar=false
+- train.eval_scenarios=[sc1,sc2,sc2_from2,sc2_from4]
+- train.eval_episodes=8
+- train.best_metric=[success,goals_sc2,return]
+- train.save_buffer=true
