@@ -159,7 +159,7 @@ def _check_scenario_weights(weights) -> dict[str, float]:
         if isinstance(w, bool) or not isinstance(w, (int, float)) or not math.isfinite(w) or w < 0:
             raise ValueError(f"task.scenario_weights[{name!r}] must be a finite number >= 0, got {w!r}")
         out[str(name)] = float(w)
-    if not out or sum(out.values()) <= 0:
+    if sum(out.values()) <= 0:  # also the empty mapping
         raise ValueError(f"task.scenario_weights needs at least one weight > 0, got {dict(out)}")
     return out
 
