@@ -360,3 +360,16 @@ def test_select_chooses_a_checkpoint_on_the_training_world(tiny_checkpoint, tmp_
     assert out["chosen"].endswith("best.pt")  # equal scores: the first
     assert "| best.pt |" in (run / "select.md").read_text()
     assert all("wst_unseen" not in p.name for p in (run / "select").iterdir())
+
+
+def test_table5_5_assist_takes_manifest_names_and_checkpoint_paths(tmp_path):
+    from wcrl.reproduce.chapter5 import assist_row
+    ckpt = tmp_path / "uc_sac_laggy_footprint_dr_s0" / "checkpoints" / "best.pt"
+    ckpt.parent.mkdir(parents=True)
+    ckpt.write_bytes(b"x")
+    manifest = {"uc_sac_laggy_dr": "policies/uc_sac_laggy_dr/policy.pt"}
+    assert assist_row("none", manifest) == ("none", "none")
+    assert assist_row("uc_sac_laggy_dr", manifest)[1].endswith("policies/uc_sac_laggy_dr/policy.pt")
+    assert assist_row(str(ckpt), manifest) == ("uc_sac_laggy_footprint_dr_s0", str(ckpt))
+    with pytest.raises(SystemExit, match="no_such_model"):
+        assist_row("no_such_model", manifest)

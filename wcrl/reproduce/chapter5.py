@@ -1,12 +1,13 @@
 """Sec. 5.5 in simulation: the head-control interface with and without assistance.
 
     python -m wcrl.reproduce table5_5 [--episodes 10] [--assist uc_sac_laggy_wst,uc_sac_laggy_dr] [--out docs/results/ch5]
+    python -m wcrl.reproduce table5_5 --assist policies/ch4_u4650k/<run>/checkpoints/best.pt   # any checkpoint
 
 The simulated head-control user (``user=head_control``, ``envs/head_user.py``: the autonomous
 policy's intent through the head interface's limits: constant forward speed, continuous yaw within
 the calibrated range, smoothing lag, occasional large head movements) drives the real-world
 circuit (``world=real_circuit``) unassisted and assisted by each shipped model of ``--assist``
-(``policies/manifest.yaml`` names). Writes ``table5_5.md`` next to the thesis's numbers
+(``policies/manifest.yaml`` names, or checkpoint paths: a row named by the checkpoint's run folder). Writes ``table5_5.md`` next to the thesis's numbers
 (docs/thesis_notes.md §5: collisions 4.77 -> 0.38 per run, time 159.4 -> 135.4 s, clearance 31.8 -> 36.8 cm,
 agreeability 0.74). In simulation a collision ends the episode, so "collisions per run" is the
 crash rate (at most 1); the thesis's trials went on after a collision.
@@ -40,6 +41,20 @@ def table_5_5(rows: list[dict], episodes: int, seed: int) -> str:
             + "\n".join(lines) + "\n")
 
 
+def assist_row(name: str, manifest: dict) -> tuple[str, str]:
+    """``(row label, checkpoint)`` of one ``--assist`` entry: ``none``, a ``policies/manifest.yaml`` name,
+    or a checkpoint file (labelled by its run folder: ``<run>/checkpoints/best.pt`` -> ``<run>``)."""
+    if name == "none":
+        return name, "none"
+    if name in manifest:
+        return name, str(ROOT / manifest[name])
+    path = Path(name)
+    if path.is_file():
+        run = path.parent.parent if path.parent.name == "checkpoints" else path.parent
+        return run.name or path.stem, str(path)
+    raise SystemExit(f"--assist {name!r}: neither a policies/manifest.yaml entry nor a checkpoint file")
+
+
 def run_table5_5(args) -> str:
     from ..config import compose
     from ..evaluate_shared import evaluate_user
@@ -48,10 +63,7 @@ def run_table5_5(args) -> str:
     out.mkdir(parents=True, exist_ok=True)
     manifest = load_manifest(ROOT / "policies" / "manifest.yaml")
     rows = []
-    for name in ["none"] + [a.strip() for a in args.assist.split(",") if a.strip()]:
-        if name != "none" and name not in manifest:
-            raise SystemExit(f"policies/manifest.yaml has no entry for {name!r}")
-        ckpt = "none" if name == "none" else str(ROOT / manifest[name])
+    for name, ckpt in [assist_row(a.strip(), manifest) for a in ["none", *args.assist.split(",")] if a.strip()]:
         cfg = compose("evaluate_shared", [f"assist={ckpt}", "world=real_circuit", "eval.scenario=circuit",
                                           f"eval.episodes={args.episodes}", f"eval.num_envs={args.num_envs}",
                                           f"seed={args.seed}", "eval.draw_episodes=0"])
