@@ -173,7 +173,10 @@ def test_table4_from_pools_seeds_marks_missing_and_judges_the_claims(tmp_path, m
 
     texts = main([*args, "--only", "table4_2"])
     row = next(line for line in texts["table4_2"].splitlines() if line.startswith("| original SAC + agreeability |"))
-    assert "missing (54 % / 12 % / 0.88)" in row
+    assert "missing (54 % / 12 % / 0.88)" in row  # the thesis's own row stays, missing
+    assert not any(line.startswith("| user-compliant SAC (trained on WST) |") for line in texts["table4_2"].splitlines())
+    assert ("Rows without any cell, not shown: original SAC + agreeability (trained on WST); user-compliant SAC "
+            "(trained on WST); user-compliant SAC, footprint risk.") in texts["table4_2"]
     none_row = next(line for line in texts["table4_2"].splitlines() if line.startswith("| no assistance |"))
     assert "seeds" not in none_row and Path("out/cells/none__laggy.json").is_file()  # built in: one cell, no seeds
     assert ("Missing (not in the folder; --shipped-fallback evaluates the shipped ones): sac_agreeability_laggy, "

@@ -294,9 +294,19 @@ def absent(cells, variant: str) -> str:
     return "missing" if isinstance(cells, dict) and not cells.get(variant) else "not run"
 
 
+def _shown(cells, rows: dict[str, str], thesis_rows) -> tuple[dict[str, str], str]:
+    """``(rows to show, a note)``: the thesis's own rows always (``missing`` where nothing was run), a variant
+    row of wcrl's (``"laggy, footprint risk"``, ``"... (trained on WST)"``) only where some user has a cell;
+    the others are named in the note."""
+    shown = {k: v for k, v in rows.items() if k in thesis_rows or any(cell(cells, v, u) for u in USERS)}
+    dropped = [k for k in rows if k not in shown]
+    return shown, (f"\nRows without any cell, not shown: {'; '.join(dropped)}.\n" if dropped else "")
+
+
 def table_4_1(cells, rows: dict[str, str]) -> str:
     """``rows``: Table 4.1 row label (none / shaky / laggy / twitchy) -> variant name of the cells
     (``cells``: a folder or ``{variant: folders}``, :func:`folders`)."""
+    rows, note = _shown(cells, rows, TABLE_4_1)
     lines = ["| training user (delta) | " + " | ".join(f"{u}: SR [95 % CI] (thesis)" for u in USERS) + " |",
              "|---|" + "---|" * len(USERS)]
     deltas = {"none": "", "shaky": " (0.3)", "laggy": " (0.5)", "twitchy": " (1.2)"}
@@ -308,7 +318,7 @@ def table_4_1(cells, rows: dict[str, str]) -> str:
             cells_.append(f"{sr_ci(c) if c else absent(cells, variant)} ({pct(TABLE_4_1[base][j], 0)})")
         name = f"{base}{deltas.get(base, '')}{label[len(base):]}"
         lines.append(f"| {name} | " + " | ".join(cells_) + " |")
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\n" + note
 
 
 _CELL = {"success_rate": sr_ci, "crash_rate": cr_ci}
@@ -320,6 +330,7 @@ def _ref(key: str, v) -> str:
 
 def _per_user_table(cells, rows: dict[str, str], ref: dict, keys: tuple, header: str) -> str:
     """One row per ``rows`` label (-> variant), one cell per user: ``keys`` of the cell, wcrl then (thesis)."""
+    rows, note = _shown(cells, rows, ref)
     lines = ["| method | " + " | ".join(f"{u}: {header}" for u in USERS) + " |", "|---|" + "---|" * len(USERS)]
     for label, variant in rows.items():
         out = []
@@ -329,7 +340,7 @@ def _per_user_table(cells, rows: dict[str, str], ref: dict, keys: tuple, header:
             r = ref.get(label) or ref.get(label.split(" (")[0])  # "X (a variant)" compares with the thesis's X
             out.append(f"{got} ({' / '.join(_ref(k, v) for k, v in zip(keys, r[u]))})" if r else got)
         lines.append(f"| {label} | " + " | ".join(out) + " |")
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\n" + note
 
 
 def table_4_2(cells, rows: dict[str, str]) -> str:
