@@ -309,10 +309,11 @@ def test_table4_cli_from_cached_cells(tmp_path, monkeypatch):
     pol = tmp_path / "pol"
     pol.mkdir()
     (pol / "provenance.json").write_text("{}")
-    monkeypatch.setattr(chapter4, "load_manifest", lambda path: {"uc_sac_laggy": str(pol / "policy.pt")})
+    shipped = ("uc_sac_laggy", "uc_sac_laggy_footprint", "uc_sac_laggy_norisk")
+    monkeypatch.setattr(chapter4, "load_manifest", lambda path: {v: str(pol / "policy.pt") for v in shipped})
     out = tmp_path / "ch4"
     s = summarise(_shared_rows(), "x", "u")
-    for v in ("none", "uc_sac_laggy", "dlaff_sonar", "dlaff_lidar"):
+    for v in ("none", *shipped, "dlaff_sonar", "dlaff_lidar"):
         for u in chapter4.USERS:
             chapter4.cell_path(out / "cells", v, u).parent.mkdir(parents=True, exist_ok=True)
             chapter4.cell_path(out / "cells", v, u).write_text(json.dumps({"summary": s, "episodes": []}))

@@ -122,7 +122,10 @@ TABLES = {
     # the footprint risk (task.risk.mode=footprint, docs/decisions.md) against the same no-risk ablation
     "fig4_7_footprint": {"risk-aware": "uc_sac_laggy_footprint", "no risk": "uc_sac_laggy_norisk"},
     "table4_3": {"no assistance": "none", "user-compliant SAC": "uc_sac_laggy", "DLAFF (sonar)": "dlaff_sonar",
-                 "DLAFF (LiDAR)": "dlaff_lidar"},
+                 "DLAFF (LiDAR)": "dlaff_lidar",
+                 # the variants of the laggy model that Table 4.2 shows as well (not in the thesis's table)
+                 "user-compliant SAC, footprint risk": "uc_sac_laggy_footprint",
+                 "user-compliant SAC, no risk discount": "uc_sac_laggy_norisk"},
 }
 BUILTIN = ("none", "dlaff_sonar", "dlaff_lidar")  # variants that are not checkpoints
 
