@@ -144,8 +144,9 @@ def test_table4_from_pools_seeds_marks_missing_and_judges_the_claims(tmp_path, m
     assert "3_seed0: not a shared-control run (Chapter 3)" in md
     laggy = [line for line in md.splitlines() if line.startswith("| laggy |")]
     # pooled: (10 + 9) x 5 + (9 + 8) x 5 of 220 goals; the seeds' own rates 86.4 and 77.3 %
-    assert laggy[0].startswith(f"| laggy | risk-aware | {rate_ci(180, 220)}, seeds 81.8 ± 6.4 % (n=2) | {rate_ci(3, 20)}, "
-                               "seeds 15.0 ± 7.1 % (n=2) | 0.379, seeds 0.379 ± 0.014 (n=2) |")
+    assert laggy[0].startswith(f"| laggy | risk-aware | {rate_ci(180, 220)}, seeds 81.8 ± 6.4 % (n=2), per seed 86.4 / "
+                               f"77.3 | {rate_ci(3, 20)}, seeds 15.0 ± 7.1 % (n=2), per seed 10.0 / 20.0 | 0.379, seeds "
+                               "0.379 ± 0.014 (n=2) |")
     assert laggy[1].startswith(f"| laggy | no risk | {rate_ci(25, 110)}, seeds 22.7 ± - % (n=1) |")
     claims = {line.split(": ", 1)[1].split(" (")[0]: line.split("**")[1] for line in md.splitlines()
               if line.startswith("- **")}

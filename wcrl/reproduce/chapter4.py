@@ -203,8 +203,12 @@ def _counts(s: dict, n_goals: int = COMBINED_GOALS) -> dict:
 
 
 def _spread(s: dict, key: str) -> str:
-    """``, seeds 45.0 ± 3.2 % (n=3)`` after a rate pooled over seeds (:func:`pool`); nothing for one cell."""
-    return f", seeds {pct_spread(x[key] for x in s['seeds'])}" if "seeds" in s else ""
+    """``, seeds 45.0 ± 3.2 % (n=3), per seed 41.5 / 46.0 / 47.5`` after a rate pooled over seeds
+    (:func:`pool`; per seed in training-seed order, so that one seed's failure is seen); nothing for one cell."""
+    if "seeds" not in s:
+        return ""
+    per = " / ".join(f"{100 * x[key]:.1f}" for x in s["seeds"])
+    return f", seeds {pct_spread(x[key] for x in s['seeds'])}" + (f", per seed {per}" if len(s["seeds"]) > 1 else "")
 
 
 def sr_ci(s: dict, n_goals: int = COMBINED_GOALS) -> str:
