@@ -116,7 +116,8 @@ TABLES = {
                  # the same two trained on the WST track itself instead of the arena (not the thesis's protocol)
                  "original SAC + agreeability (trained on WST)": "sac_agreeability_laggy_wst",
                  "user-compliant SAC (trained on WST)": "uc_sac_laggy_wst",
-                 "user-compliant SAC, footprint risk": "uc_sac_laggy_footprint"},
+                 "user-compliant SAC, footprint risk": "uc_sac_laggy_footprint",
+                 "user-compliant SAC, no risk discount": "uc_sac_laggy_norisk"},
     "fig4_7": {"risk-aware": "uc_sac_laggy", "no risk": "uc_sac_laggy_norisk"},
     "fig4_7_wst": {"risk-aware": "uc_sac_laggy_wst", "no risk": "uc_sac_laggy_norisk_wst"},  # both trained on WST
     # the footprint risk (task.risk.mode=footprint, docs/decisions.md) against the same no-risk ablation
