@@ -1,0 +1,8 @@
+- +experiment=assist
+- user=laggy
+- task.risk.mode=footprint
+- randomization=sim2real
+- seed=0
+- train.eval_episodes=8
+- train.save_buffer=true
+- train.progress_bar=false
