@@ -197,11 +197,12 @@ def _corridor_a(reverse_guard: bool, steps: int = 100):
 @pytest.mark.skipif(not (ROOT / "policies" / "uc_sac_laggy_dr" / "policy.pt").exists(), reason="no shipped uc_sac_laggy_dr")
 @pytest.mark.slow
 def test_hil_corridor_a_forward_with_assistance_no_contact():
-    """Without the guard the model reverses at every step (v in [-0.3, -0.2]) into the wall behind the start;
-    with it (the default) the chair drives forward through corridor A without contact."""
-    cmds, contacts, pose, _ = _corridor_a(reverse_guard=False, steps=60)
-    assert np.all(cmds[:, 0] < 0) and contacts > 0  # the reported failure, reproduced
-    cmds, contacts, pose, ctl = _corridor_a(reverse_guard=True)
-    assert contacts == 0 and np.all(cmds[:, 0] > 0)
-    assert pose[0] - 1.0 > 1.0 and abs(pose[1] - 0.75) < 0.2  # > 1 m forward along corridor A, still centred
-    assert ctl.guard_count == len(cmds)  # the model wanted to reverse at every step: the user's command was sent
+    """The shipped real-chair model in the HIL loop, joystick forward in corridor A: the chair drives forward
+    through it without contact, with the reverse guard and without. (The 100k-step model of 2026-12-12 reversed
+    at every step into the wall behind the start without the guard; the guard itself: test_reverse_guard_unit.)"""
+    for guard in (False, True):
+        cmds, contacts, pose, ctl = _corridor_a(reverse_guard=guard)
+        assert contacts == 0 and np.all(cmds[:, 0] > 0), guard
+        assert pose[0] - 1.0 > 1.0 and abs(pose[1] - 0.75) < 0.2, guard  # > 1 m along corridor A, still centred
+        if guard:
+            assert ctl.guard_count == 0  # the model never wanted to reverse against the user's forward command
