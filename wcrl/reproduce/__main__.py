@@ -104,7 +104,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=10)
     p.add_argument("--num-envs", type=int, default=4)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--assist", default="uc_sac_laggy_wst,uc_sac_laggy_dr")
+    p.add_argument("--assist", default="uc_sac_laggy_dr")
     p.add_argument("--out", default=str(RESULTS / "ch5"))
 
     from .coverage import add_parser as _add_coverage
