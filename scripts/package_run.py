@@ -20,34 +20,21 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import shutil
 from pathlib import Path
 
-import torch
-
-from wcrl.checkpoint import replace_dir_atomic
-from wcrl.safe_yaml import read_regular_file, safe_load
-
-
-def machine() -> str:
-    """The CPU's model name and core count (``/proc/cpuinfo`` where there is one)."""
-    model = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{model}, {os.cpu_count()} cores"
+from wcrl.checkpoint import CheckpointError, load_checkpoint, replace_dir_atomic
+from wcrl.machine import cpu_name
+from wcrl.reproduce.runs import load_run
 
 
 def checkpoint_facts(path: Path) -> dict:
-    ckpt = torch.load(path, map_location="cpu", weights_only=True)
-    if not isinstance(ckpt, dict) or "step" not in ckpt:
-        raise ValueError(f"{path}: not a wcrl.train checkpoint (no 'step' entry)")
-    return {"env_steps": int(ckpt["step"]), "updates": int(ckpt.get("updates", 0)), "algo": ckpt.get("algo"),
+    """Env steps, updates, algo and the selection score of a sealed training checkpoint (digest checked)."""
+    try:
+        ckpt = load_checkpoint(path, required=("step", "updates", "algo"))
+    except CheckpointError as exc:
+        raise ValueError(f"{path}: not a wcrl.train checkpoint ({exc})") from None
+    return {"env_steps": int(ckpt["step"]), "updates": int(ckpt["updates"]), "algo": ckpt["algo"],
             "best_metric": ckpt.get("best_metric"), "best_score": ckpt.get("best_score")}
 
 
@@ -62,13 +49,10 @@ def learning_curve(run: Path) -> dict | None:
 
 
 def provenance(run: Path, name: str, checkpoints: list[str], commit: str, note: str | None) -> dict:
-    overrides = safe_load(read_regular_file(run / ".hydra" / "overrides.yaml", what="run overrides"),
-                          str(run / ".hydra" / "overrides.yaml")) or []
-    config = safe_load(read_regular_file(run / ".hydra" / "config.yaml", what="run config"),
-                       str(run / ".hydra" / "config.yaml")) or {}
-    command = " ".join(["python -m wcrl.train", *[str(o) for o in overrides], f"hydra.run.dir={run.as_posix()}"])
+    info = load_run(run, run.parent)  # the run's config and command-line overrides, as reproduce --from reads them
+    command = " ".join(["python -m wcrl.train", *info.overrides, f"hydra.run.dir={run.as_posix()}"])
     facts = {c: checkpoint_facts(run / "checkpoints" / c) for c in checkpoints}
-    out = {"name": name, "checkpoints": facts, "command": command, "commit": commit, "seed": config.get("seed"),
+    out = {"name": name, "checkpoints": facts, "command": command, "commit": commit, "seed": info.seed,
            "algo": next(iter(facts.values()))["algo"] if facts else None}
     last = run / "checkpoints" / "last.pt"
     start = run / ".hydra" / "config.yaml"
@@ -78,7 +62,7 @@ def provenance(run: Path, name: str, checkpoints: list[str], commit: str, note: 
                                   "counts its pause)" + (f"; {note}" if note else ""))
     elif note:
         out["wall_clock_note"] = note
-    out["machine"] = machine()
+    out["machine"] = f"{cpu_name()}, {os.cpu_count()} cores"
     curve = learning_curve(run)
     if curve:
         out["learning_curve"] = curve

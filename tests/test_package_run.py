@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 import torch
 
+from wcrl.checkpoint import save_checkpoint
 from wcrl.reproduce.runs import discover, is_run_dir
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -29,9 +30,9 @@ def _run(tmp_path: Path) -> Path:
     (run / ".hydra" / "config.yaml").write_text("seed: 2\nalgo:\n  name: uc_sac\n")
     (run / ".hydra" / "overrides.yaml").write_text("- +experiment=assist\n- user=laggy\n- seed=2\n")
     (run / ".hydra" / "hydra.yaml").write_text("hydra:\n  runtime:\n    cwd: /somewhere/on/this/machine\n")
-    torch.save({"step": 325056, "updates": 80000, "algo": "uc_sac", "best_metric": ["return"],
-                "best_score": [12.5]}, run / "checkpoints" / "best.pt")
-    torch.save({"step": 500032, "updates": 123760, "algo": "uc_sac"}, run / "checkpoints" / "last.pt")
+    save_checkpoint({"step": 325056, "updates": 80000, "algo": "uc_sac", "best_metric": ["return"],
+                     "best_score": [12.5]}, run / "checkpoints" / "best.pt")
+    save_checkpoint({"step": 500032, "updates": 123760, "algo": "uc_sac"}, run / "checkpoints" / "last.pt")
     torch.save({"storage": torch.zeros(3)}, run / "checkpoints" / "buffer_500032.pt")
     (run / "history.json").write_text(json.dumps({"train": [[1024, -3.0]],
                                                   "eval": [[25024, -93.5, 0.0, 1.0], [50048, -74.25, 0.125, 0.5]]}))
