@@ -8,9 +8,6 @@ uc_sac_twitchy: policies/uc_sac_twitchy/policy.pt
 sac_agreeability_laggy: policies/sac_agreeability_laggy/policy.pt
 uc_sac_laggy_norisk: policies/uc_sac_laggy_norisk/policy.pt
 uc_sac_laggy_dr: policies/uc_sac_laggy_dr/policy.pt
-uc_sac_laggy_wst: policies/uc_sac_laggy_wst/policy.pt
-sac_agreeability_laggy_wst: policies/sac_agreeability_laggy_wst/policy.pt
-uc_sac_laggy_norisk_wst: policies/uc_sac_laggy_norisk_wst/policy.pt
 lidar: policies/sac_lidar_wst/policy.pt
 generalist: policies/generalist/policy.pt
 sac_wst: policies/sac_wst/policy.pt

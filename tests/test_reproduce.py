@@ -258,7 +258,7 @@ def test_all_runs_every_table_with_its_options():
     assert list(argvs) == ["table3_4", "table3_5", "hall", "table4", "table5_5"]
     assert argvs["table3_4"] == ["table3_4", "--episodes", "3", "--out", "/tmp/o", "--from-shipped"]
     assert argvs["hall"] == ["hall", "--episodes", "3", "--out", "/tmp/o"]
-    assert argvs["table4"] == ["table4", "--episodes", "3", "--out", "/tmp/o/ch4"]
+    assert argvs["table4"] == ["table4", "--episodes", "3", "--out", "/tmp/o/ch4/user4650k"]
     assert argvs["table5_5"] == ["table5_5", "--episodes", "3", "--out", "/tmp/o/ch5"]
     for a in argvs.values():
         parser().parse_args(a)  # each is a valid command line
@@ -317,7 +317,7 @@ def test_table4_cli_from_cached_cells(tmp_path, monkeypatch):
         for u in chapter4.USERS:
             chapter4.cell_path(out / "cells", v, u).parent.mkdir(parents=True, exist_ok=True)
             chapter4.cell_path(out / "cells", v, u).write_text(json.dumps({"summary": s, "episodes": []}))
-    texts = main(["table4", "--only", "table4_3", "--out", str(out)])
+    texts = main(["table4", "--only", "table4_3", "--out", str(out), "--from", "manifest"])
     assert set(texts) == {"table4_3"} and (out / "table4_3.md").read_text().endswith(texts["table4_3"])
     assert "Wilson" in (out / "table4_3.md").read_text()
     shared = json.loads((pol / "provenance.json").read_text())["evaluation_shared"]

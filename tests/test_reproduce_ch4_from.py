@@ -74,7 +74,11 @@ def test_variant_of_a_run_from_its_config(tmp_path):
     assert sorted(groups) == sorted(v for _, v in expected.values())
     assert sorted(skipped) == ["autonomous: not a shared-control run (Chapter 3)",
                                "nockpt: no checkpoints/best.pt or last.pt"]
-    assert cache_key(found["laggy"]) == Path("_abs", *(tmp_path / "laggy").resolve().parts[1:])
+    # the cache names a run by the --from folder's name and the run's path below it, wherever the folder lies
+    assert cache_key(found["laggy"], tmp_path) == Path(tmp_path.name, "laggy")
+    assert cache_key(found["laggy"], tmp_path / "laggy") == Path("laggy")
+    with pytest.raises(ValueError, match="not below"):
+        cache_key(found["laggy"], tmp_path / "shaky")
 
 
 def _fake_evaluation(monkeypatch, quality: dict[str, float]) -> list:
@@ -175,13 +179,12 @@ def test_table4_from_pools_seeds_marks_missing_and_judges_the_claims(tmp_path, m
     texts = main([*args, "--only", "table4_2"])
     row = next(line for line in texts["table4_2"].splitlines() if line.startswith("| original SAC + agreeability |"))
     assert "missing (54 % / 12 % / 0.88)" in row  # the thesis's own row stays, missing
-    assert not any(line.startswith("| user-compliant SAC (trained on WST) |") for line in texts["table4_2"].splitlines())
-    assert ("Rows without any cell, not shown: original SAC + agreeability (trained on WST); user-compliant SAC "
-            "(trained on WST); user-compliant SAC, footprint risk.") in texts["table4_2"]
+    assert not any(line.startswith("| user-compliant SAC, footprint risk |") for line in texts["table4_2"].splitlines())
+    assert "Rows without any cell, not shown: user-compliant SAC, footprint risk." in texts["table4_2"]
     none_row = next(line for line in texts["table4_2"].splitlines() if line.startswith("| no assistance |"))
     assert "seeds" not in none_row and Path("out/cells/none__laggy.json").is_file()  # built in: one cell, no seeds
     assert ("Missing (not in the folder; --shipped-fallback evaluates the shipped ones): sac_agreeability_laggy, "
-            "sac_agreeability_laggy_wst, uc_sac_laggy_wst, uc_sac_laggy_footprint.") in Path("out/table4_2.md").read_text()
+            "uc_sac_laggy_footprint.") in Path("out/table4_2.md").read_text()
 
     pol = tmp_path / "shipped"
     pol.mkdir()
@@ -192,7 +195,7 @@ def test_table4_from_pools_seeds_marks_missing_and_judges_the_claims(tmp_path, m
     assert row.startswith(f"| original SAC + agreeability | {rate_ci(55, 110)} / ") and "seeds" not in row
     assert "--shipped-fallback: not in the folder): sac_agreeability_laggy" in Path("out/table4_2.md").read_text()
     with pytest.raises(SystemExit):
-        main(["table4", "--shipped-fallback", "--only", "fig4_7"])  # goes with --from only
+        main(["table4", "--from", "manifest", "--shipped-fallback", "--only", "fig4_7"])  # goes with a folder only
 
 
 @pytest.mark.slow
@@ -226,3 +229,43 @@ def test_two_commands_from_scratch(tmp_path, tiny_overrides, monkeypatch):
         (tmp_path / "out" / "fig4_7.md").read_text()
     verdicts = [line.split("**")[1] for line in text.splitlines() if line.startswith("- **")]
     assert len(verdicts) == 3 and set(verdicts) <= {"held", "not held", "undecided"}
+
+
+def test_cached_cell_found_by_digest_at_another_path():
+    """A cell cached from a run's training folder is reused for its committed copy (same SHA-256, another
+    path), and not for another checkpoint or another user model."""
+    from wcrl.reproduce.chapter4 import same_settings
+
+    cached = {"checkpoint": "outputs/ch4/a/checkpoints/best.pt", "checkpoint_sha256": "ab", "episodes": 100,
+              "user_model": "policies/generalist/policy.pt", "user_model_sha256": "cd"}
+    assert same_settings(cached, cached | {"checkpoint": "policies/ch4/a/checkpoints/best.pt"})
+    assert not same_settings(cached, cached | {"checkpoint": "policies/ch4/a/checkpoints/best.pt", "checkpoint_sha256": "ef"})
+    assert not same_settings(cached, cached | {"user_model_sha256": "ef"})
+    assert not same_settings(cached, cached | {"episodes": 10})
+    no_digest = {k: v for k, v in cached.items() if k != "checkpoint_sha256"}
+    assert not same_settings(no_digest, no_digest | {"checkpoint": "elsewhere.pt"})
+
+
+def test_committed_tables_regenerate_from_committed_cells(tmp_path, monkeypatch):
+    """``python -m wcrl.reproduce table4`` (its defaults: the runs of policies/ch4_u4650k, their cells cached
+    in docs/results/ch4/user4650k) evaluates nothing: every cell the committed tables show is in git."""
+    import shutil
+
+    from wcrl import evaluate_shared
+    from wcrl.reproduce.__main__ import CH4_OUT
+    from wcrl.reproduce.common import RESULTS
+
+    def no_eval(*a, **k):
+        raise AssertionError("a cell was evaluated: its cache is missing or stale")
+
+    monkeypatch.setattr(evaluate_shared, "evaluate_user", no_eval)
+    out = tmp_path / "out"
+    shutil.copytree(RESULTS / "ch4" / CH4_OUT, out, ignore=shutil.ignore_patterns("*.png"))
+    monkeypatch.setattr("wcrl.evaluate_shared.draw_trajectories", lambda *a, **k: None)
+    monkeypatch.setattr("wcrl.reproduce.chapter4.plot_risk", lambda *a, **k: None)
+    texts = main(["table4", "--episodes", "100", "--num-envs", "10", "--out", str(out)])
+    assert set(texts) == {"table4_1", "table4_2", "table4_3", "fig4_7", "fig4_7_footprint"}
+    for name, text in texts.items():
+        committed = (RESULTS / "ch4" / CH4_OUT / f"{name}.md").read_text()
+        assert (out / f"{name}.md").read_text() == committed, name
+        assert text in committed and "Runs under `policies/ch4_u4650k`" in committed

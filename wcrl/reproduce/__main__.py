@@ -4,8 +4,9 @@
     python -m wcrl.reproduce table3_5 [--episodes 100] [--only baseline lidar] [--from-shipped]
     python -m wcrl.reproduce table3_4|table3_5|hall --from multirun/train/sac/<date>   # every seed, one chosen
     python -m wcrl.reproduce hall [--checkpoint P] [--episodes 20]          # empty-hall goal reaching
-    python -m wcrl.reproduce table4 [--episodes 100] [--only table4_1,fig4_7]   # Tables 4.1-4.3, Fig. 4.7
+    python -m wcrl.reproduce table4 [--episodes 100] [--only table4_1,fig4_7]   # Tables 4.1-4.3, Fig. 4.7 (policies/ch4_u4650k)
     python -m wcrl.reproduce table4 --only fig4_7 --from multirun/train/uc_sac/<date> [--shipped-fallback]
+    python -m wcrl.reproduce table4 --from manifest                          # the policies/manifest.yaml checkpoints
     python -m wcrl.reproduce fig4_3 [--episodes 20]                          # Fig. 4.3 noise sweep
     python -m wcrl.reproduce table5_5 [--episodes 10]                        # Sec. 5.5 head control, simulated
     python -m wcrl.reproduce all [--episodes N] [--from-shipped]             # every one of them
@@ -20,8 +21,8 @@
 
 Outputs (``--out`` changes the folder): ``docs/results/table3_4.md``, ``table3_5.md``, ``hall.md``
 (with the evaluation folders ``table3_4/``, ``table3_5/``, ``hall/``), ``docs/results/ch4/``
-(``table4_*.md``, ``fig4_7*.md|png``, ``fig4_3.md|png``, ``risk_scale.md|json``, the cached ``cells/`` and
-``sweep/``) and ``docs/results/ch5/table5_5.md``. Rates carry their 95 % Wilson score interval
+(``user4650k/``: ``table4_*.md``, ``fig4_7*.md|png`` and the cached cells of the committed runs;
+``fig4_3.md|png``, ``risk_scale.md|json``, the cached ``sweep/``) and ``docs/results/ch5/table5_5.md``. Rates carry their 95 % Wilson score interval
 (:mod:`wcrl.reproduce.stats`); ``--from`` is described in :mod:`wcrl.reproduce.runs` (Chapter 4:
 :mod:`wcrl.reproduce.chapter4`).
 """
@@ -31,6 +32,10 @@ import argparse
 from pathlib import Path
 
 from .common import RESULTS
+
+#: Chapter 4's committed assistive runs (the default ``table4 --from``) and where their tables go, below ``--out``'s ch4/
+CH4_RUNS = "policies/ch4_u4650k"
+CH4_OUT = "user4650k"
 
 TABLE_NAMES = ("table3_4", "table3_5", "hall", "table4", "fig4_3", "table5_5")
 
@@ -77,20 +82,21 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=100)
     p.add_argument("--num-envs", type=int, default=4)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default=str(RESULTS / "ch4"))
-    p.add_argument("--only", default=None, help="comma-separated: table4_1,table4_2,table4_3,fig4_7,fig4_7_wst,fig4_7_footprint (default: all)")
+    p.add_argument("--out", default=str(RESULTS / "ch4" / CH4_OUT))
+    p.add_argument("--only", default=None, help="comma-separated: table4_1,table4_2,table4_3,fig4_7,fig4_7_footprint (default: all)")
     p.add_argument("--force", action="store_true", help="rerun cached cells")
     p.add_argument("--variants", default=None, help="comma-separated: evaluate only these variants' cells, write no table")
     p.add_argument("--max-steps", type=int, default=None, help="episode step limit (default: the world's max_steps)")
-    p.add_argument("--from", dest="from_", default=None, metavar="DIR",
+    p.add_argument("--from", dest="from_", default=CH4_RUNS, metavar="DIR",
                    help="a folder of assistive training runs (python -m wcrl.train -m +experiment=assist ... writes "
                         "multirun/train/<algo>/<date>/) or one run dir: every seed of every variant is evaluated, the "
-                        "rates pooled over the seeds with their spread")
+                        f"rates pooled over the seeds with their spread (default: the committed runs, {CH4_RUNS}); "
+                        "'manifest': the policies/manifest.yaml checkpoints, one per variant")
     p.add_argument("--users", default=None,
                    help="with --from: evaluate only these users' cells of the runs, comma-separated, e.g. laggy or optimal,shaky (default: all four; the "
                         "others show 'not run' unless cached)")
     p.add_argument("--shipped-fallback", action="store_true",
-                   help="with --from: a variant the folder lacks is evaluated from its policies/manifest.yaml checkpoint "
+                   help="with a --from folder: a variant the folder lacks is evaluated from its policies/manifest.yaml checkpoint "
                         "(default: its rows are marked missing)")
 
     p = sub.add_parser("fig4_3", help="Fig. 4.3: the noise sweep, unassisted")
@@ -156,7 +162,7 @@ def all_argvs(args) -> list[list[str]]:
             if args.from_shipped and t != "hall":
                 a.append("--from-shipped")
         else:
-            a += ["--out", str(out / ("ch5" if t == "table5_5" else "ch4"))]
+            a += ["--out", str(out / "ch5" if t == "table5_5" else out / "ch4" / CH4_OUT if t == "table4" else out / "ch4")]
             if args.num_envs is not None:
                 a += ["--num-envs", str(args.num_envs)]
             if args.force and t != "table5_5":
@@ -176,6 +182,13 @@ def main(argv: list[str] | None = None):
         return run_study(argv[1:])
     ap = parser()
     args = ap.parse_args(argv)
+    if args.table == "table4" and args.from_ == CH4_RUNS and not Path(CH4_RUNS).is_dir():
+        from .common import ROOT
+        args.from_ = str(ROOT / CH4_RUNS)  # the default, from any working directory
+    if args.table == "table4" and args.from_ == "manifest":
+        args.from_ = None
+        if args.shipped_fallback:
+            ap.error("--shipped-fallback goes with a --from folder, not --from manifest")
     if getattr(args, "from_", None):
         clash = [o for o, on in (("--checkpoint", getattr(args, "checkpoint", None)),
                                  ("--from-shipped", getattr(args, "from_shipped", False))) if on]

@@ -1,20 +1,23 @@
 """Chapter 4: the thesis's reference numbers (docs/thesis_notes.md §5), Tables 4.1-4.3, Fig. 4.7 and
 the Fig. 4.3 noise sweep, from shared-control evaluations.
 
-    python -m wcrl.reproduce table4 [--episodes 100] [--num-envs 4] [--out docs/results/ch4] [--force]
+    python -m wcrl.reproduce table4 [--episodes 100] [--num-envs 4] [--out docs/results/ch4/user4650k] [--force]
                                     [--only table4_1,table4_2,table4_3,fig4_7] [--variants none,uc_sac_laggy]
-                                    [--from multirun/... [--shipped-fallback]] [--max-steps N]
+                                    [--from policies/ch4_u4650k | multirun/... [--shipped-fallback] | manifest]
+                                    [--max-steps N]
     python -m wcrl.reproduce fig4_3 [--episodes 20] [--num-envs 4] [--out docs/results/ch4] [--force]
 
 A *cell* is the summary of one :func:`wcrl.evaluate_shared.evaluate_user` run (one assistive
-variant, one simulated user) on the combined WST scenario, cached as
-``<out>/cells/<variant>__<user>.json`` (``--force`` reruns); the tables are built from cells, so
-Table 4.1, Table 4.2 and Fig. 4.7 share their runs. Variants are ``policies/manifest.yaml`` entries
-plus ``none`` (the user drives alone) and the DLAFF baselines ``dlaff_sonar`` / ``dlaff_lidar``.
-The SR (reached goals / all goals) and CR (episodes ending in a crash) carry their 95 % Wilson
-score interval: SR over the goals of all episodes pooled, CR over the episodes. A cached cell is
-reused only when it was run with the same checkpoint, episodes, ``--max-steps``, ``--num-envs`` and
-seed (cells from before these were recorded are reused as they are).
+variant, one simulated user) on the combined WST scenario, cached as ``<variant>__<user>.json``
+(``--force`` reruns); the tables are built from cells, so Table 4.1, Table 4.2 and Fig. 4.7 share
+their runs. Variants are the training runs under ``--from`` (default: the committed runs of
+``policies/ch4_u4650k``, every seed) plus ``none`` (the user drives alone) and the DLAFF baselines
+``dlaff_sonar`` / ``dlaff_lidar``; ``--from manifest`` evaluates one ``policies/manifest.yaml``
+checkpoint per variant instead (cached in ``<out>/cells/``). The SR (reached goals / all goals) and
+CR (episodes ending in a crash) carry their 95 % Wilson score interval: SR over the goals of all
+episodes pooled, CR over the episodes. A cached cell is reused only when it was run with the same
+checkpoint (by SHA-256), user model, episodes, ``--max-steps``, ``--num-envs`` and seed (cells from
+before these were recorded are reused as they are).
 
 From scratch in two commands (Sec. 4.6): one Hydra multirun trains a table's models, ``--from`` reads
 its runs (:mod:`wcrl.reproduce.runs`); Fig. 4.7 on three seeds, Table 4.1, Table 4.2 (a sweep over
@@ -35,10 +38,11 @@ as more seeds.
 
 With ``--from DIR`` every run below ``DIR`` is mapped to its variant by its config
 (:func:`wcrl.reproduce.runs.shared_control_variant`: ``uc_sac_laggy``, ``uc_sac_laggy_norisk``,
-``sac_agreeability_laggy``, ``uc_sac_laggy_dr``, ``uc_sac_laggy_wst``, ...), and every seed of every
+``sac_agreeability_laggy``, ``uc_sac_laggy_dr``, ``uc_sac_laggy_footprint``, ...), and every seed of every
 variant a wanted table needs is evaluated, one cell per seed and user, cached as
-``<out>/runs/<the run's path>/cells/<variant>__<user>.json`` (:func:`wcrl.reproduce.runs.cache_key`:
-apart from the shipped checkpoints' ``<out>/cells/`` and from any other run's). No seed is chosen: a
+``<out>/runs/<DIR's name>/<the run's path below DIR>/cells/<variant>__<user>.json``
+(:func:`wcrl.reproduce.runs.cache_key`: apart from the shipped checkpoints' ``<out>/cells/`` and from
+any other run's; a run and its committed copy share their cells). No seed is chosen: a
 table's rate is pooled over the seeds' episodes with its 95 % Wilson interval, followed by the seed
 mean ± sample std and the number of seeds (``seeds 45.0 ± 3.2 % (n=3)``). The built-in variants
 (none, DLAFF) are evaluated as without ``--from``. A trained variant the folder does not hold is
@@ -108,18 +112,13 @@ FIG_4_7_CLAIMS = "risk awareness: success +>5 %, lower crash rate, clearance ~+8
 TABLES = {
     "table4_1": {"none": "none", "shaky": "uc_sac_shaky", "laggy": "uc_sac_laggy", "twitchy": "uc_sac_twitchy",
                  # variants of the laggy model (not in the thesis's table)
-                 "laggy, no risk discount": "uc_sac_laggy_norisk", "laggy, trained on WST": "uc_sac_laggy_wst",
-                 "laggy, no risk discount, trained on WST": "uc_sac_laggy_norisk_wst",
+                 "laggy, no risk discount": "uc_sac_laggy_norisk",
                  "laggy, footprint risk": "uc_sac_laggy_footprint"},  # task.risk.mode=footprint
     "table4_2": {"no assistance": "none", "original SAC + agreeability": "sac_agreeability_laggy",
                  "user-compliant SAC": "uc_sac_laggy",
-                 # the same two trained on the WST track itself instead of the arena (not the thesis's protocol)
-                 "original SAC + agreeability (trained on WST)": "sac_agreeability_laggy_wst",
-                 "user-compliant SAC (trained on WST)": "uc_sac_laggy_wst",
                  "user-compliant SAC, footprint risk": "uc_sac_laggy_footprint",
                  "user-compliant SAC, no risk discount": "uc_sac_laggy_norisk"},
     "fig4_7": {"risk-aware": "uc_sac_laggy", "no risk": "uc_sac_laggy_norisk"},
-    "fig4_7_wst": {"risk-aware": "uc_sac_laggy_wst", "no risk": "uc_sac_laggy_norisk_wst"},  # both trained on WST
     # the footprint risk (task.risk.mode=footprint, docs/decisions.md) against the same no-risk ablation
     "fig4_7_footprint": {"risk-aware": "uc_sac_laggy_footprint", "no risk": "uc_sac_laggy_norisk"},
     "table4_3": {"no assistance": "none", "user-compliant SAC": "uc_sac_laggy", "DLAFF (sonar)": "dlaff_sonar",
@@ -172,7 +171,7 @@ CLAIMS = {
                Claim("risk awareness: a lower crash rate", "risk-aware", "no risk", "crash_rate"),
                Claim("risk awareness: more clearance", "risk-aware", "no risk", "clearance_m")),
 }
-CLAIMS["fig4_7_wst"] = CLAIMS["fig4_7_footprint"] = CLAIMS["fig4_7"]
+CLAIMS["fig4_7_footprint"] = CLAIMS["fig4_7"]
 LOWER_IS_BETTER = ("crash_rate",)
 RULE = ("Claims, judged per user from the 95 % intervals (pooled over the seeds): **held** = the claimed-better row's "
         "interval lies wholly beyond the other's, the seed means differ by more than the claim's margin and the seeds' "
@@ -508,6 +507,16 @@ def settings(checkpoint: str, args, user_model: str | None = None) -> dict:
     return out
 
 
+def same_settings(cached: dict, wanted: dict) -> bool:
+    """Whether a cached cell's settings are ``wanted``: equal, where the checkpoint may lie at another
+    path when both record the same SHA-256 (a run read from its committed copy: :func:`wcrl.reproduce.runs.cache_key`)."""
+    if cached == wanted:
+        return True
+    sha = wanted.get("checkpoint_sha256")
+    strip = lambda d: {k: v for k, v in d.items() if k != "checkpoint"}  # noqa: E731
+    return sha is not None and cached.get("checkpoint_sha256") == sha and strip(cached) == strip(wanted)
+
+
 def file_sha256(path) -> str:
     """SHA-256 (hex) of a file's bytes (``hashlib.file_digest``)."""
     import hashlib
@@ -532,7 +541,7 @@ def run_cell(variant: str, user: str, checkpoint: str, args, cells: Path) -> dic
     wanted = settings(checkpoint, args, None if user_model is None else str(user_model))
     if path.exists() and not args.force:
         cached = json.loads(path.read_text())
-        if cached.get("settings", wanted) == wanted:
+        if same_settings(cached.get("settings", wanted), wanted):
             return cached
     summary, rows = evaluate_user(cfg, user)
     summary["assist"] = variant
@@ -598,7 +607,7 @@ def run_from(args, variants: list[str], out: Path, manifest: dict) -> tuple[dict
     shipped, missing = [], []
     for v in variants:
         if v in groups:
-            cells[v] = [out / "runs" / cache_key(r) / "cells" for r in groups[v]]
+            cells[v] = [out / "runs" / cache_key(r, args.from_) / "cells" for r in groups[v]]
             for r, folder in zip(groups[v], cells[v]):
                 for u in users_of(args):
                     run_cell(v, u, str(r.checkpoint), args, folder)
@@ -614,7 +623,7 @@ def run_from(args, variants: list[str], out: Path, manifest: dict) -> tuple[dict
 def _from_note(args, groups: dict, variants: list[str], skipped: list[str], shipped: list[str], missing: list[str]) -> str:
     """The note of a ``--from`` table: the folder, the seeds of each variant, what came from elsewhere or not at all."""
     seeds = "; ".join(f"{v}: " + ", ".join(f"{r.name} (seed {r.seed})" for r in groups[v]) for v in variants if v in groups)
-    note = (f"Runs under `{args.from_}`, every seed evaluated, none chosen: each rate pooled over the seeds' episodes "
+    note = (f"Runs under `{repo_relative(args.from_) or args.from_}`, every seed evaluated, none chosen: each rate pooled over the seeds' episodes "
             f"with its 95 % Wilson interval, then `seeds` mean ± sample std over the seeds (n = seeds). "
             f"Seeds: {seeds or 'none'}.")
     if shipped:
@@ -674,7 +683,7 @@ def run_table4(args) -> dict:
         return texts
     # the laggy user, unassisted and assisted, on one map
     rows = []
-    for v in ("none", TABLES["table4_2"]["user-compliant SAC"], TABLES["table4_2"]["user-compliant SAC (trained on WST)"]):
+    for v in ("none", TABLES["table4_2"]["user-compliant SAC"], TABLES["table4_2"]["user-compliant SAC, footprint risk"]):
         p = next((q for q in (cell_path(f, v, "laggy") for f in folders(cells, v)) if q.exists()), None)
         eps = json.loads(p.read_text()).get("episodes") if p else None
         if eps:
@@ -684,7 +693,7 @@ def run_table4(args) -> dict:
             rows.append(ep)
     if rows:
         draw_trajectories(compose("evaluate_shared"), rows, out / "trajectories_laggy.png",
-                          "laggy user on the combined WST scenario: unassisted vs assisted (arena- and WST-trained)")
+                          "laggy user on the combined WST scenario: unassisted vs assisted (literal and footprint risk)")
     return texts
 
 

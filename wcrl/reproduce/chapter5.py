@@ -1,6 +1,6 @@
 """Sec. 5.5 in simulation: the head-control interface with and without assistance.
 
-    python -m wcrl.reproduce table5_5 [--episodes 10] [--assist uc_sac_laggy_dr,uc_sac_laggy_wst] [--out docs/results/ch5]
+    python -m wcrl.reproduce table5_5 [--episodes 10] [--assist uc_sac_laggy_dr] [--out docs/results/ch5]
     python -m wcrl.reproduce table5_5 --assist policies/ch4_u4650k/<run>/checkpoints/best.pt   # any checkpoint
 
 The simulated head-control user (``user=head_control``, ``envs/head_user.py``: the autonomous

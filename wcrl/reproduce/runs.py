@@ -205,14 +205,19 @@ def shared_control_variant(run: Run) -> str | None:
     return name + ("" if world == ASSIST_WORLD else "_wst" if world == "wst_train" else f"_{world}")
 
 
-def cache_key(run: Run) -> Path:
-    """A relative folder that names ``run`` wherever it is: its path below the working directory, else
-    its absolute path below ``_abs/`` (cached evaluations of a run go there, apart from other runs')."""
+def cache_key(run: Run, root: str | Path) -> Path:
+    """A relative folder that names ``run`` by where it lies in the ``--from`` folder ``root``: the name
+    of ``root`` and the run's path below it (``ch4_u4650k/uc_sac_laggy_s0``), so that the same runs read
+    from another copy (``outputs/ch4_u4650k`` as trained, ``policies/ch4_u4650k`` as committed) share
+    their cached evaluations; a cell records its checkpoint's SHA-256, and a different checkpoint under
+    the same key is evaluated again (:func:`wcrl.reproduce.chapter4.run_cell`)."""
+    base = Path(root).resolve()
     p = run.path.resolve()
     try:
-        return p.relative_to(Path.cwd().resolve())
-    except ValueError:
-        return Path("_abs", *p.parts[1:])
+        rel = p.relative_to(base)
+    except ValueError as e:
+        raise ValueError(f"run {p} is not below the --from folder {base}") from e
+    return Path(base.name) / rel
 
 
 def group(runs: list[Run], key: Callable[[Run], str | None],
