@@ -100,36 +100,27 @@ def test_episode_outcome_tells_stuck_from_timeout_and_crash():
     assert episode_outcome(_episode([2] * 5), 5) == "timeout"  # truncated at the step limit, still moving
 
 
-def test_handover_starts_begin_where_the_path_enters_the_previous_goal_circle():
-    """task.start_at_handover: a segment's starts begin where an evaluation episode is handed that segment
-    (on entering the previous subgoal's 0.5 m circle), not at the previous subgoal; off, at the subgoal."""
-    import math
+def test_segment_starts_begin_at_the_previous_subgoal():
+    """A segment's training starts lie between the previous subgoal and start_goal_clearance before its own
+    (Sec. 3.5.1); task.start_at_handover (starts from the previous goal circle's entry) was removed on
+    2026-12-24: a command line that sets it fails, a stored config that carries it loads without it."""
+    from hydra.errors import ConfigCompositionException
 
     from wcrl.config import compose
     from wcrl.envs import make_env
-    from wcrl.geometry import point_along
+    from wcrl.tasks.navigation import TaskConfig
 
-    ranges = {}
-    for flag in (False, True):
-        env = make_env(compose("train", ["world=wst_train", f"task.start_at_handover={str(flag).lower()}"]), seed=0,
-                       num_envs=1)
-        task = env.base_env.task
-        sc2 = task.world.scenario("sc2")
-        ranges[flag] = [task._start_range(sc2, k) for k in range(len(sc2.subgoals))]
-        radius = task.world.goal_radius
-        env.close()
-    path = list(sc2.path)
-    assert ranges[True][0] == ranges[False][0]  # the first segment starts at the scenario's start either way
-    for k in range(1, len(sc2.subgoals)):
-        (lo0, hi0, s0), (lo1, hi1, s1) = ranges[False][k], ranges[True][k]
-        assert lo0 == s0 and (hi1, s1) == (hi0, s0)
-        assert s0 - 0.6 < lo1 < s0
-        x, y, _ = point_along(path, lo1)
-        assert math.dist((x, y), sc2.subgoals[k - 1]) == pytest.approx(radius, abs=0.02)
-    # the lift's segment (k = 3) is handed over in the S-bend's last curve, heading about -22 deg
-    x, y, heading = point_along(path, ranges[True][3][0])
-    assert (x, y) == pytest.approx((11.92, 3.07), abs=0.05) and math.degrees(heading) == pytest.approx(-22, abs=5)
-
+    env = make_env(compose("train", ["world=wst_train"]), seed=0, num_envs=1)
+    task = env.base_env.task
+    sc2 = task.world.scenario("sc2")
+    for k in range(len(sc2.subgoals)):
+        lo, hi, s_prev = task._start_range(sc2, k)
+        assert lo == s_prev and hi >= lo
+    env.close()
+    with pytest.raises(ConfigCompositionException):
+        compose("train", ["task.start_at_handover=true"])
+    stored = TaskConfig.from_mapping({"start_at_handover": True, "start_goal_clearance": 0.8})  # an old run's config
+    assert stored.start_goal_clearance == 0.8 and not hasattr(stored, "start_at_handover")
 
 def test_approach_rolls_out_from_poses_on_the_path_around_the_previous_subgoal(tiny_checkpoint, tmp_path):
     """reproduce approach: per arc offset, free poses around the path point that far from the previous

@@ -14,8 +14,6 @@ pose_source: odometry
 start_lateral_jitter: 0.15
 start_yaw_jitter_deg: 30.0
 start_goal_clearance: 1.0
-start_at_handover: false     # true: starts for subgoal k > 1 begin where the path enters subgoal k-1's goal circle
-                             #   (where evaluation hands the segment over; docs/decisions.md "Where the lift is handed over")
 arena_clearance: 0.9
 eval_start_jitter: 0.0
 eval_yaw_jitter_deg: 0.0

@@ -69,13 +69,14 @@ class WorldMix:
 #: start-distribution experiments removed on 2026-12-17 (hand-over and mid-turn starts, starts before the
 #: previous subgoal, scenario / subgoal weights, scenario-start probability: the procedural worlds and the
 #: sized lift replaced them, docs/decisions.md) and on 2026-12-24 (``start_sampling=failure``, segments drawn
-#: by their failure rate: no gain at the lift in two runs, docs/decisions.md "Where the lift is handed over").
+#: by their failure rate: no gain at the lift in two runs, docs/decisions.md "Where the lift is handed over";
+#: ``start_at_handover``, starts from the previous goal circle's entry: no gain in 650k steps, the same section).
 #: Stored configs of older checkpoints still carry them: they are dropped on load (they only shaped training
 #: starts, never what a policy sees or does).
 REMOVED_TASK_KEYS = frozenset({
     "start_before_previous", "handover_start_p", "handover_pool_size", "turn_start_p", "turn_start_min_deg",
     "turn_start_jitter", "train_scenario_weights", "train_subgoal_weights", "train_scenario_start_p",
-    "start_sampling", "start_priority_mix", "start_priority_window",
+    "start_sampling", "start_priority_mix", "start_priority_window", "start_at_handover",
 })
 
 
@@ -95,20 +96,6 @@ def check_removed_action_repeat(task_cfg, source: str | None = None) -> None:
 _DROPPED_ON_LOAD = REMOVED_TASK_KEYS | {"action_repeat"}  # action_repeat: 1 only (check_removed_action_repeat)
 
 
-def handover_arc(path, s_prev: float, previous_goal, radius: float, step: float = 0.01) -> float:
-    """The arc length where the reference path ``path`` enters the goal circle (``radius``) of the subgoal
-    at arc ``s_prev``: the last point before ``s_prev`` at least ``radius`` from ``previous_goal``, found by
-    walking back in ``step``s (0 if the path starts inside the circle). An evaluation episode switches to
-    the next subgoal there, still on its way to this one."""
-    s = float(s_prev)
-    while s > 0.0:
-        x, y, _ = point_along(path, s)
-        if math.hypot(x - previous_goal[0], y - previous_goal[1]) >= radius:
-            return s
-        s = max(0.0, s - step)
-    return 0.0
-
-
 @dataclass
 class TaskConfig:
     reset_mode: str = "train"  # train (random scenario/subgoal/start) | eval (scenario start, in order)
@@ -124,9 +111,6 @@ class TaskConfig:
     start_lateral_jitter: float = 0.15  # m, training start poses
     start_yaw_jitter_deg: float = 30.0
     start_goal_clearance: float = 1.0  # m: a training start lies at least this far before its subgoal
-    start_at_handover: bool = False  # starts for subgoal k > 1 begin where the path enters subgoal k-1's goal
-    #   circle (where evaluation hands the segment over), not at subgoal k-1 (docs/decisions.md "Where the
-    #   lift is handed over")
     arena_clearance: float = 0.9  # m: start and goals this far from arena obstacles
     eval_start_jitter: float = 0.0  # m: eval resets move the scenario start by up to this (x and y)
     eval_yaw_jitter_deg: float = 0.0  # eval resets turn the start by up to this
@@ -287,15 +271,12 @@ class NavigationTask:
         if k > 0 and s_prev >= s_goal:  # a path that revisits a point: search after the previous goal
             s_prev = 0.0
         lo, hi = s_prev, max(s_prev, s_goal - self.cfg.start_goal_clearance)
-        if k > 0 and self.cfg.start_at_handover:
-            lo = handover_arc(path, s_prev, scenario.subgoals[k - 1], self.world.goal_radius)
         self._ranges[key] = (lo, hi, s_prev)
         return self._ranges[key]
 
     def train_start(self, scenario: Scenario, k: int) -> tuple[Pose2D, float]:
         """A training start for subgoal ``k`` (Sec. 3.5.1) and its arc length along the reference path:
-        a point of the path between subgoal k-1 (with ``start_at_handover``: where the path enters subgoal
-        k-1's goal circle) and ``start_goal_clearance`` before subgoal k, moved
+        a point of the path between subgoal k-1 and ``start_goal_clearance`` before subgoal k, moved
         sideways by up to ``start_lateral_jitter`` and turned by up to ``start_yaw_jitter_deg``; the
         first free one of 20 draws (else the scenario start, or subgoal k-1 on the path).
         ``python -m wcrl.reproduce training_starts`` checks that the scripted driver recovers from them."""
