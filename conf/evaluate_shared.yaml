@@ -1,5 +1,5 @@
 # Shared-control evaluation (Sec. 4.5, Tables 4.1-4.2, Fig. 4.7): wcrl/evaluate_shared.py
-#   python -m wcrl.evaluate_shared assist=policies/uc_sac_laggy/policy.pt ['users=[laggy]'] [eval.episodes=100]
+#   python -m wcrl.evaluate_shared assist=policies/uc_sac_laggy_footprint/policy.pt ['users=[laggy]'] [eval.episodes=100]
 #   python -m wcrl.evaluate_shared assist=none          # no assistance: the user's command is executed
 defaults:
   - config

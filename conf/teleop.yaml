@@ -1,6 +1,6 @@
 # Teleoperation (python -m wcrl.interfaces.teleop [--options] [overrides]): conf/config.yaml plus
 # the person's input, the assistance and the study protocol of trial mode (issue 21).
-#   python -m wcrl.interfaces.teleop assist=uc_sac_laggy              # = --assist uc_sac_laggy
+#   python -m wcrl.interfaces.teleop assist=uc_sac_laggy_footprint              # = --assist uc_sac_laggy_footprint
 #   python -m wcrl.interfaces.teleop study=head trial.participant=4 trial.run=1 input=head
 defaults:
   - config

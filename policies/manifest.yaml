@@ -2,11 +2,6 @@ baseline: policies/baseline/policy.pt
 dqn: policies/dqn_wst/policy.pt
 no_imu: policies/sac_no_imu_wst/policy.pt
 history2: policies/sac_history2_wst/policy.pt
-uc_sac_shaky: policies/uc_sac_shaky/policy.pt
-uc_sac_laggy: policies/uc_sac_laggy/policy.pt
-uc_sac_twitchy: policies/uc_sac_twitchy/policy.pt
-sac_agreeability_laggy: policies/sac_agreeability_laggy/policy.pt
-uc_sac_laggy_norisk: policies/uc_sac_laggy_norisk/policy.pt
 uc_sac_laggy_dr: policies/uc_sac_laggy_dr/policy.pt
 lidar: policies/sac_lidar_wst/policy.pt
 generalist: policies/generalist/policy.pt

@@ -16,7 +16,7 @@ from wcrl.checkpoint import (FORMAT, POLICY_KEYS, CheckpointError, clean_temp_fi
 from wcrl.safe_config import UnsafeConfigError, check_targets, config_from_text, get_builder
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT / "policies" / "uc_sac_laggy" / "policy.pt"
+SHARED = ROOT / "policies" / "uc_sac_laggy_footprint" / "policy.pt"
 
 
 def _copy_with_config(src: Path, dst: Path, change) -> Path:

@@ -14,7 +14,7 @@ import pytest
 from wcrl.cli import EXIT_USAGE, run
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT / "policies" / "uc_sac_laggy" / "policy.pt"
+SHARED = ROOT / "policies" / "uc_sac_laggy_footprint" / "policy.pt"
 AUTONOMOUS = ROOT / "policies" / "sac_wst" / "policy.pt"
 
 

@@ -135,15 +135,15 @@ def test_table4_from_pools_seeds_marks_missing_and_judges_the_claims(tmp_path, m
     _run(sweep, "3_seed0", _config())  # an autonomous run: skipped
     calls = _fake_evaluation(monkeypatch, {"0_seed0": 0.9, "1_seed1": 0.8, "2_seed0": 0.3, "none": 0.2, "shipped": 0.5})
     args = ["table4", "--from", "multirun", "--episodes", "10", "--num-envs", "1", "--out", "out"]
-    texts = main([*args, "--only", "fig4_7"])
+    texts = main([*args, "--only", "fig4_7_literal"])
     for run, variant in (("0_seed0", "uc_sac_laggy"), ("1_seed1", "uc_sac_laggy"), ("2_seed0", "uc_sac_laggy_norisk")):
         for u in chapter4.USERS:
             c = json.loads((Path("out/runs/multirun/assist") / run / "cells" / f"{variant}__{u}.json").read_text())
             assert c["settings"]["episodes"] == 10 and c["checkpoint"].endswith(f"{run}/checkpoints/best.pt")
             assert c["settings"]["user_model"] == "policies/generalist/policy.pt"  # conf/task/shared_control.yaml
     assert len(calls) == 12 and not Path("out/cells").exists()
-    md = Path("out/fig4_7.md").read_text()
-    assert md.endswith(texts["fig4_7"])
+    md = Path("out/fig4_7_literal.md").read_text()
+    assert md.endswith(texts["fig4_7_literal"])
     assert "Seeds: uc_sac_laggy: 0_seed0 (seed 0), 1_seed1 (seed 1); uc_sac_laggy_norisk: 2_seed0 (seed 0)" in md
     assert "3_seed0: not a shared-control run (Chapter 3)" in md
     laggy = [line for line in md.splitlines() if line.startswith("| laggy |")]
@@ -156,31 +156,34 @@ def test_table4_from_pools_seeds_marks_missing_and_judges_the_claims(tmp_path, m
               if line.startswith("- **")}
     assert claims == {"risk awareness: more than 5 points more success": "held",
                       "risk awareness: a lower crash rate": "held", "risk awareness: more clearance": "held"}
-    main([*args, "--only", "fig4_7"])
+    main([*args, "--only", "fig4_7_literal"])
     assert len(calls) == 12  # cached
     cell = Path("out/runs/multirun/assist/0_seed0/cells/uc_sac_laggy__laggy.json")
     stale = json.loads(cell.read_text())
     stale["settings"]["user_model"] = "policies/sac_wst/policy.pt"  # a cell of another simulated user
     cell.write_text(json.dumps(stale))
-    main([*args, "--only", "fig4_7"])
+    main([*args, "--only", "fig4_7_literal"])
     assert len(calls) == 13 and json.loads(cell.read_text())["settings"]["user_model"] == "policies/generalist/policy.pt"
     assert json.loads(cell.read_text())["settings"]["user_model_sha256"] == chapter4.file_sha256(
         ROOT / "policies/generalist/policy.pt")
     (sweep / "0_seed0" / "checkpoints" / "best.pt").write_bytes(b"retrained")  # the same path, another model
-    main([*args, "--only", "fig4_7"])
+    main([*args, "--only", "fig4_7_literal"])
     assert len(calls) == 17  # its four cells rerun, the other runs' cached
     main([*args[:4], "5", *args[5:], "--variants", "uc_sac_laggy_norisk"])
     assert len(calls) == 21  # other settings: rerun
     main([*args[:4], "7", *args[5:], "--variants", "uc_sac_laggy_norisk", "--users", "laggy"])
     assert len(calls) == 22 and calls[-1][1] == "laggy"  # --users: only that column's cell
     with pytest.raises(SystemExit, match="--users"):
-        main([*args, "--only", "fig4_7", "--users", "wobbly"])
+        main([*args, "--only", "fig4_7_literal", "--users", "wobbly"])
 
     texts = main([*args, "--only", "table4_2"])
     row = next(line for line in texts["table4_2"].splitlines() if line.startswith("| original SAC + agreeability |"))
     assert "missing (54 % / 12 % / 0.88)" in row  # the thesis's own row stays, missing
-    assert not any(line.startswith("| user-compliant SAC, footprint risk |") for line in texts["table4_2"].splitlines())
-    assert "Rows without any cell, not shown: user-compliant SAC, footprint risk." in texts["table4_2"]
+    main_row = next(line for line in texts["table4_2"].splitlines() if line.startswith("| user-compliant SAC |"))
+    assert "missing (96 % / 10 % / 0.70)" in main_row  # the thesis's row: the footprint-risk model, not in the folder
+    assert any(line.startswith("| user-compliant SAC, literal risk (Eq. 4.10-4.11) | ") and "seeds" in line
+               for line in texts["table4_2"].splitlines())  # the literal-risk runs have their own row
+    assert "Rows without any cell" not in texts["table4_2"]
     none_row = next(line for line in texts["table4_2"].splitlines() if line.startswith("| no assistance |"))
     assert "seeds" not in none_row and Path("out/cells/none__laggy.json").is_file()  # built in: one cell, no seeds
     assert ("Missing (not in the folder; --shipped-fallback evaluates the shipped ones): sac_agreeability_laggy, "
@@ -200,32 +203,33 @@ def test_table4_from_pools_seeds_marks_missing_and_judges_the_claims(tmp_path, m
 
 @pytest.mark.slow
 def test_two_commands_from_scratch(tmp_path, tiny_overrides, monkeypatch):
-    """The two commands for real on a tiny budget: a multirun of the risk-aware and the no-risk model, then
+    """The two commands for real on a tiny budget: a multirun of the risk-aware (footprint) and the no-risk
+    model (one choice of the assist_variant group each), then
     ``table4 --only fig4_7 --from`` it (one episode of 5 steps per cell); a copy of the first run stands in
     for its second seed."""
     sweep = tmp_path / "multirun" / "assist"
-    subprocess.run([sys.executable, "-m", "wcrl.train", "-m", *ASSIST, "algo.loss.risk_discount=true,false", "seed=0",
+    subprocess.run([sys.executable, "-m", "wcrl.train", "-m", *ASSIST, "+assist_variant=footprint,norisk", "seed=0",
                     *tiny_overrides, f"hydra.sweep.dir={sweep}"], cwd=tmp_path, check=True, capture_output=True, timeout=600)
     shutil.copytree(sweep / "0_seed0", sweep / "2_seed1")
     cfg_path = sweep / "2_seed1" / ".hydra" / "config.yaml"
     cfg_path.write_text(yaml.safe_dump(yaml.safe_load(cfg_path.read_text()) | {"seed": 1}))
     groups, _ = group(discover(sweep), shared_control_variant)
     assert {v: [(r.name, r.seed) for r in rs] for v, rs in groups.items()} == {
-        "uc_sac_laggy": [("0_seed0", 0), ("2_seed1", 1)], "uc_sac_laggy_norisk": [("1_seed0", 0)]}
+        "uc_sac_laggy_footprint": [("0_seed0", 0), ("2_seed1", 1)], "uc_sac_laggy_norisk": [("1_seed0", 0)]}
 
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr("wcrl.render.save_world_png", lambda *a, **k: None)
     texts = main(["table4", "--only", "fig4_7", "--from", "multirun", "--episodes", "1", "--max-steps", "5",
                   "--num-envs", "1", "--out", "out"])
     cells = tmp_path / "out" / "runs" / "multirun" / "assist"  # <out>/runs/<the run's path>/cells
-    for run, variant in (("0_seed0", "uc_sac_laggy"), ("2_seed1", "uc_sac_laggy"), ("1_seed0", "uc_sac_laggy_norisk")):
+    for run, variant in (("0_seed0", "uc_sac_laggy_footprint"), ("2_seed1", "uc_sac_laggy_footprint"), ("1_seed0", "uc_sac_laggy_norisk")):
         for u in ("optimal", "shaky", "laggy", "twitchy"):
             c = json.loads((cells / run / "cells" / f"{variant}__{u}.json").read_text())
             assert c["summary"]["episodes"] == 1 and c["settings"]["max_steps"] == 5
     assert not (tmp_path / "out" / "cells").exists()  # nothing shipped, nothing built in
     text = texts["fig4_7"]
     assert "| laggy | risk-aware |" in text and ", seeds " in text and "(n=2)" in text and "(n=1)" in text
-    assert "Seeds: uc_sac_laggy: 0_seed0 (seed 0), 2_seed1 (seed 1); uc_sac_laggy_norisk: 1_seed0 (seed 0)" in \
+    assert "Seeds: uc_sac_laggy_footprint: 0_seed0 (seed 0), 2_seed1 (seed 1); uc_sac_laggy_norisk: 1_seed0 (seed 0)" in \
         (tmp_path / "out" / "fig4_7.md").read_text()
     verdicts = [line.split("**")[1] for line in text.splitlines() if line.startswith("- **")]
     assert len(verdicts) == 3 and set(verdicts) <= {"held", "not held", "undecided"}
@@ -264,8 +268,28 @@ def test_committed_tables_regenerate_from_committed_cells(tmp_path, monkeypatch)
     monkeypatch.setattr("wcrl.evaluate_shared.draw_trajectories", lambda *a, **k: None)
     monkeypatch.setattr("wcrl.reproduce.chapter4.plot_risk", lambda *a, **k: None)
     texts = main(["table4", "--episodes", "100", "--num-envs", "10", "--out", str(out)])
-    assert set(texts) == {"table4_1", "table4_2", "table4_3", "fig4_7", "fig4_7_footprint"}
+    assert set(texts) == {"table4_1", "table4_2", "table4_3", "fig4_7", "fig4_7_literal"}
     for name, text in texts.items():
         committed = (RESULTS / "ch4" / CH4_OUT / f"{name}.md").read_text()
         assert (out / f"{name}.md").read_text() == committed, name
         assert text in committed and "Runs under `policies/ch4_u4650k`" in committed
+
+
+def test_assist_variant_group_names_each_table_row():
+    """``+assist_variant=<choice>`` (conf/assist_variant/) trains the model of each row, so one multirun
+    sweeps a table's rows; table4 --from names the runs by their config as the tables expect."""
+    from omegaconf import OmegaConf
+
+    from wcrl.config import compose
+    from wcrl.reproduce.chapter4 import TABLES
+    from wcrl.reproduce.runs import Run
+
+    names = {}
+    for choice in ("footprint", "literal", "norisk", "agreeability"):
+        ov = [*ASSIST, f"+assist_variant={choice}"]
+        cfg = OmegaConf.to_container(compose("train", ov), resolve=False)
+        names[choice] = shared_control_variant(Run(Path("x"), "x", cfg, ov))
+    assert names == {"footprint": "uc_sac_laggy_footprint", "literal": "uc_sac_laggy", "norisk": "uc_sac_laggy_norisk",
+                     "agreeability": "sac_agreeability_laggy"}
+    assert set(names.values()) == set(TABLES["table4_2"].values()) - {"none"}
+    assert TABLES["fig4_7"] == {"risk-aware": names["footprint"], "no risk": names["norisk"]}

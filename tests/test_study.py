@@ -93,7 +93,7 @@ def test_simulated_cohort_end_to_end(tmp_path):
     """13 simulated head-control participants, counterbalanced, recorded, reported (short runs)."""
     out = tmp_path / "cohort"
     assert main(["--simulate", "--study", "head", "--participants", "13", "--max-time-s", "1.5", "--runs-dir", str(out),
-                 "--world", "wst_train", "--scenario", "sc1", "--assist", "uc_sac_laggy"]) == 0
+                 "--world", "wst_train", "--scenario", "sc1", "--assist", "uc_sac_laggy_footprint"]) == 0
     recs = sorted(out.glob("runs/p*_run*.json"))
     assert len(recs) == 26 and len(list(out.glob("runs/*.csv"))) == 26
     for p in range(1, 14):

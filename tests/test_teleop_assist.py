@@ -16,7 +16,7 @@ import torch
 from wcrl.interfaces.teleop import ScriptedStickSource, TeleopConfig, TeleopDriver, load_script, main
 
 ROOT = Path(__file__).resolve().parents[1]
-MODEL = "uc_sac_laggy"  # a shipped assistive model (policies/manifest.yaml)
+MODEL = "uc_sac_laggy_footprint"  # a shipped assistive model (policies/manifest.yaml)
 
 
 def _steps(folder: Path) -> list[dict]:

@@ -1,6 +1,6 @@
 """Evaluate shared control (Sec. 4.5): an assistive model, or none, with every simulated user.
 
-    python -m wcrl.evaluate_shared assist=policies/uc_sac_laggy/policy.pt            # assisted
+    python -m wcrl.evaluate_shared assist=policies/uc_sac_laggy_footprint/policy.pt            # assisted
     python -m wcrl.evaluate_shared assist=none                                      # the user alone
     python -m wcrl.evaluate_shared assist=dlaff_sonar                               # DLAFF (Table 4.3)
     python -m wcrl.evaluate_shared assist=... 'users=[laggy]' eval.episodes=100 world=wst_train

@@ -1,6 +1,6 @@
 # The Spectra XTR2 of Sec. 4.6: 11 SRF08 sonars, wheel-encoder odometry, a joystick, ROS 1.
 name: real_robot
-checkpoint: policies/uc_sac_laggy/policy.pt   # a shared-control model (wcrl.train format; task=shared_control)
+checkpoint: policies/uc_sac_laggy_dr/policy.pt   # the real-chair model (Sec. 4.6.2: footprint risk, domain randomisation); a shared-control model (wcrl.train format; task=shared_control)
 exported: null              # optional TorchScript (.ts) / ONNX (.onnx) export of it (wcrl.export); config still from checkpoint
 node_name: wcrl_deploy
 rate_hz: 20                 # cmd_vel rate (the training control period is 0.05 s)

@@ -142,9 +142,11 @@ task:
   start_lateral_jitter: 0.15
   start_yaw_jitter_deg: 30.0
   start_goal_clearance: 1.0
+  start_at_handover: false
   arena_clearance: 0.9
   eval_start_jitter: 0.0
   eval_yaw_jitter_deg: 0.0
+  scenario_weights: null
   reward:
     mode: shared_control
     l_d: 5.0
@@ -204,7 +206,7 @@ user:
   _target_: wcrl.envs.users.LaggyUser
   p: 0.55
   seed: 0
-seed: 0
+seed: 1
 algo:
   name: uc_sac
   builder: wcrl.algos.build_sac

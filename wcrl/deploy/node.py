@@ -1,6 +1,6 @@
 """The deployment ROS 1 node: a trained shared-control policy on a wheelchair, from configuration.
 
-    python -m wcrl.deploy.node deploy=real_robot deploy.checkpoint=policies/uc_sac_laggy/policy.pt
+    python -m wcrl.deploy.node deploy=real_robot deploy.checkpoint=policies/uc_sac_laggy_footprint/policy.pt
 
 Subscribes to the 11 sonar ``sensor_msgs/Range`` topics, ``nav_msgs/Odometry``, the user's input
 (``sensor_msgs/Joy`` or ``geometry_msgs/Twist``: ``deploy.topics.user_type``), an e-stop

@@ -1,7 +1,7 @@
 """A learned assistive model between a person and the simulated chair (issue 21).
 
 * :func:`resolve_assist`: ``--assist`` / ``assist=``: ``none``, ``dlaff_sonar`` / ``dlaff_lidar``, a
-  ``policies/manifest.yaml`` name (``uc_sac_laggy``, ``sac_agreeability_laggy``, ...) or a checkpoint path.
+  ``policies/manifest.yaml`` name (``uc_sac_laggy_footprint``, ``uc_sac_laggy_dr``, ...) or a checkpoint path.
 * :func:`load_assistive_model`: the checkpoint through :func:`wcrl.evaluate.load_policy` (sealed,
   allowlisted config, weights into the algo's loss), refused unless it is a shared-control model;
   returns its config with the world, the evaluation start and the randomization of the drive.

@@ -3,11 +3,11 @@
     python -m wcrl.interfaces.teleop                                  # wst_train sc1, keyboard
     python -m wcrl.interfaces.teleop --scenario sc2 --input joystick world=wst_unseen
     python -m wcrl.interfaces.teleop --assist dlaff_sonar             # feel the DLAFF assistance
-    python -m wcrl.interfaces.teleop --assist uc_sac_laggy            # the learned assistance (or a checkpoint path)
+    python -m wcrl.interfaces.teleop --assist uc_sac_laggy_footprint            # the learned assistance (or a checkpoint path)
     python -m wcrl.interfaces.teleop --input head --camera 0 --assist uc_sac_laggy_dr world=real_circuit
     python -m wcrl.interfaces.teleop --study joystick --participant 3 --run 0   # blind trial run (Sec. 4.6.3)
     SDL_VIDEODRIVER=dummy python -m wcrl.interfaces.teleop --script keys.json   # scripted, headless
-    SDL_VIDEODRIVER=dummy python -m wcrl.interfaces.teleop --input head --video head.avi --assist uc_sac_laggy
+    SDL_VIDEODRIVER=dummy python -m wcrl.interfaces.teleop --input head --video head.avi --assist uc_sac_laggy_footprint
 
 Every option is also a Hydra override of ``conf/teleop.yaml`` (``assist=...``, ``input=head``,
 ``study=head``, ``trial.participant=3``, ``world=real_circuit``, ``teleop.forward=0.5``, ...).
@@ -47,7 +47,7 @@ drivers (``reset()``, ``act(pose, front_ranges=None) -> (v, w)`` in [-1, 1]):
 ``assist``: the command can pass through a shared-control module before the env (``--assist
 dlaff_sonar`` / ``dlaff_lidar``, the DLAFF baseline; any ``callable(user_action, td) -> action``
 from code), so a person feels the assistance in simulation. ``--assist <checkpoint>`` (or a
-``policies/manifest.yaml`` name: ``uc_sac_laggy``, ``sac_agreeability_laggy``, ...) puts a learned
+``policies/manifest.yaml`` name: ``uc_sac_laggy_footprint``, ``uc_sac_laggy_dr``, ...) puts a learned
 assistive model there: the chair is then the shared-control env of the model's training config with
 the person's command in the simulated user's place (:mod:`wcrl.interfaces.assisted`), so the model
 sees its training observation (sonars, odometry v and w, the person's command as ``user_action``, its
@@ -924,13 +924,13 @@ def _head_driver(args, cfg, dt: float, keys=None, fallback_mode: str = "discrete
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m wcrl.interfaces.teleop", description=__doc__.split("\n")[0],
                                  epilog="Further arguments are Hydra overrides of conf/teleop.yaml (conf/config.yaml "
-                                        "plus assist, input, head, trial, study: world=wst_unseen assist=uc_sac_laggy ...).")
+                                        "plus assist, input, head, trial, study: world=wst_unseen assist=uc_sac_laggy_footprint ...).")
     ap.add_argument("--scenario", default=None, help="scenario name (default: the world's first)")
     ap.add_argument("--input", choices=("keyboard", "joystick", "head"), default=None,
                     help="the person's input (default keyboard; in trial mode the study's interface)")
     ap.add_argument("--assist", default=None,
                     help="none | dlaff_sonar | dlaff_lidar | a shared-control checkpoint | a policies/manifest.yaml name "
-                         "(uc_sac_laggy, sac_agreeability_laggy, ...)")
+                         "(uc_sac_laggy_footprint, uc_sac_laggy_dr, ...)")
     ap.add_argument("--script", default=None, help="recorded key or stick schedule (JSON, e.g. a run's inputs.json) "
                                                    "instead of a live keyboard / joystick")
     ap.add_argument("--video", default=None, help="head camera: a recorded video instead of the webcam (implies --input head)")

@@ -20,17 +20,18 @@ checkpoint (by SHA-256), user model, episodes, ``--max-steps``, ``--num-envs`` a
 before these were recorded are reused as they are).
 
 From scratch in two commands (Sec. 4.6): one Hydra multirun trains a table's models, ``--from`` reads
-its runs (:mod:`wcrl.reproduce.runs`); Fig. 4.7 on three seeds, Table 4.1, Table 4.2 (a sweep over
-``algo`` would put each algo's runs in its own ``multirun/train/<algo>/``: ``hydra.sweep.dir`` keeps
-them in one folder):
+its runs (:mod:`wcrl.reproduce.runs`). A row's model is one choice of the ``assist_variant`` group
+(``conf/assist_variant/``: ``footprint``, the thesis's "user-compliant SAC" rows; ``literal``,
+``norisk``, ``agreeability``), so a sweep over it trains a table's rows; ``hydra.sweep.dir`` keeps them
+in one folder. Fig. 4.7 on three seeds, Table 4.1, Table 4.2:
 
-    python -m wcrl.train -m +experiment=assist user=laggy algo.loss.risk_discount=true,false seed=0,1,2
-    python -m wcrl.reproduce table4 --only fig4_7 --from multirun/train/uc_sac/<date>
+    python -m wcrl.train -m +experiment=assist user=laggy +assist_variant=footprint,norisk seed=0,1,2 hydra.sweep.dir=multirun/fig4_7
+    python -m wcrl.reproduce table4 --only fig4_7 --from multirun/fig4_7
 
-    python -m wcrl.train -m +experiment=assist user=shaky,laggy,twitchy seed=0,1,2
-    python -m wcrl.reproduce table4 --only table4_1 --from multirun/train/uc_sac/<date>
+    python -m wcrl.train -m +experiment=assist user=shaky,laggy,twitchy +assist_variant=footprint seed=0,1,2 hydra.sweep.dir=multirun/table4_1
+    python -m wcrl.reproduce table4 --only table4_1 --from multirun/table4_1
 
-    python -m wcrl.train -m +experiment=assist user=laggy algo=uc_sac,sac_agreeability seed=0,1,2 hydra.sweep.dir=multirun/table4_2
+    python -m wcrl.train -m +experiment=assist user=laggy +assist_variant=footprint,literal,norisk,agreeability seed=0,1,2 hydra.sweep.dir=multirun/table4_2
     python -m wcrl.reproduce table4 --only table4_2 --from multirun/table4_2
 
 ``--from`` takes every run below the folder: runs of the same variant from two multiruns are pooled
@@ -109,22 +110,28 @@ TABLE_4_3 = {
 # clearance and up to ~10 % longer completion times.
 FIG_4_7_CLAIMS = "risk awareness: success +>5 %, lower crash rate, clearance ~+8 %, completion time up to ~+10 %"
 
+#: The thesis's "user-compliant SAC" rows are the footprint-risk models (``task.risk.mode=footprint``): the
+#: literal Eq. 4.10-4.11 risk was shown to fail on the track (docs/decisions.md "A risk of what the command
+#: does": 500k steps with the 4.65M user, 100 episodes per user, about one goal of 11 and the chair stalled);
+#: the literal models stay as their own rows.
 TABLES = {
-    "table4_1": {"none": "none", "shaky": "uc_sac_shaky", "laggy": "uc_sac_laggy", "twitchy": "uc_sac_twitchy",
-                 # variants of the laggy model (not in the thesis's table)
+    "table4_1": {"none": "none", "shaky": "uc_sac_shaky_footprint", "laggy": "uc_sac_laggy_footprint",
+                 "twitchy": "uc_sac_twitchy_footprint",
+                 # variants of the models (not in the thesis's table)
                  "laggy, no risk discount": "uc_sac_laggy_norisk",
-                 "laggy, footprint risk": "uc_sac_laggy_footprint"},  # task.risk.mode=footprint
+                 "laggy, literal risk (Eq. 4.10-4.11)": "uc_sac_laggy"},
     "table4_2": {"no assistance": "none", "original SAC + agreeability": "sac_agreeability_laggy",
-                 "user-compliant SAC": "uc_sac_laggy",
-                 "user-compliant SAC, footprint risk": "uc_sac_laggy_footprint",
+                 "user-compliant SAC": "uc_sac_laggy_footprint",
+                 "user-compliant SAC, literal risk (Eq. 4.10-4.11)": "uc_sac_laggy",
                  "user-compliant SAC, no risk discount": "uc_sac_laggy_norisk"},
-    "fig4_7": {"risk-aware": "uc_sac_laggy", "no risk": "uc_sac_laggy_norisk"},
-    # the footprint risk (task.risk.mode=footprint, docs/decisions.md) against the same no-risk ablation
-    "fig4_7_footprint": {"risk-aware": "uc_sac_laggy_footprint", "no risk": "uc_sac_laggy_norisk"},
-    "table4_3": {"no assistance": "none", "user-compliant SAC": "uc_sac_laggy", "DLAFF (sonar)": "dlaff_sonar",
+    # risk awareness (the footprint risk) against the same model without the risk discount
+    "fig4_7": {"risk-aware": "uc_sac_laggy_footprint", "no risk": "uc_sac_laggy_norisk"},
+    # the literal Eq. 4.10-4.11 risk against the same ablation
+    "fig4_7_literal": {"risk-aware": "uc_sac_laggy", "no risk": "uc_sac_laggy_norisk"},
+    "table4_3": {"no assistance": "none", "user-compliant SAC": "uc_sac_laggy_footprint", "DLAFF (sonar)": "dlaff_sonar",
                  "DLAFF (LiDAR)": "dlaff_lidar",
                  # the variants of the laggy model that Table 4.2 shows as well (not in the thesis's table)
-                 "user-compliant SAC, footprint risk": "uc_sac_laggy_footprint",
+                 "user-compliant SAC, literal risk (Eq. 4.10-4.11)": "uc_sac_laggy",
                  "user-compliant SAC, no risk discount": "uc_sac_laggy_norisk"},
 }
 BUILTIN = ("none", "dlaff_sonar", "dlaff_lidar")  # variants that are not checkpoints
@@ -153,12 +160,10 @@ CLAIMS = {
                        "crash_rate"),
                  Claim("user-compliant SAC reaches more goals than original SAC + agreeability", "user-compliant SAC",
                        "original SAC + agreeability", "success_rate"),
-                 Claim("user-compliant SAC with the footprint risk reaches more goals than no assistance",
-                       "user-compliant SAC, footprint risk", "no assistance", "success_rate"),
-                 Claim("user-compliant SAC with the footprint risk crashes less than no assistance",
-                       "user-compliant SAC, footprint risk", "no assistance", "crash_rate"),
-                 Claim("user-compliant SAC with the footprint risk reaches more goals than original SAC + agreeability",
-                       "user-compliant SAC, footprint risk", "original SAC + agreeability", "success_rate"),
+                 Claim("user-compliant SAC with the literal risk reaches more goals than no assistance",
+                       "user-compliant SAC, literal risk (Eq. 4.10-4.11)", "no assistance", "success_rate"),
+                 Claim("user-compliant SAC with the literal risk crashes less than no assistance",
+                       "user-compliant SAC, literal risk (Eq. 4.10-4.11)", "no assistance", "crash_rate"),
                  Claim("user-compliant SAC without the risk discount reaches more goals than no assistance",
                        "user-compliant SAC, no risk discount", "no assistance", "success_rate"),
                  Claim("user-compliant SAC without the risk discount crashes less than no assistance",
@@ -171,7 +176,7 @@ CLAIMS = {
                Claim("risk awareness: a lower crash rate", "risk-aware", "no risk", "crash_rate"),
                Claim("risk awareness: more clearance", "risk-aware", "no risk", "clearance_m")),
 }
-CLAIMS["fig4_7_footprint"] = CLAIMS["fig4_7"]
+CLAIMS["fig4_7_literal"] = CLAIMS["fig4_7"]
 LOWER_IS_BETTER = ("crash_rate",)
 RULE = ("Claims, judged per user from the 95 % intervals (pooled over the seeds): **held** = the claimed-better row's "
         "interval lies wholly beyond the other's, the seed means differ by more than the claim's margin and the seeds' "
@@ -311,7 +316,7 @@ def absent(cells, variant: str) -> str:
 
 def _shown(cells, rows: dict[str, str], thesis_rows) -> tuple[dict[str, str], str]:
     """``(rows to show, a note)``: the thesis's own rows always (``missing`` where nothing was run), a variant
-    row of wcrl's (``"laggy, footprint risk"``, ``"... (trained on WST)"``) only where some user has a cell;
+    row of wcrl's (``"laggy, no risk discount"``, ``"... literal risk (Eq. 4.10-4.11)"``) only where some user has a cell;
     the others are named in the note."""
     shown = {k: v for k, v in rows.items() if k in thesis_rows or any(cell(cells, v, u) for u in USERS)}
     dropped = [k for k in rows if k not in shown]
@@ -683,7 +688,7 @@ def run_table4(args) -> dict:
         return texts
     # the laggy user, unassisted and assisted, on one map
     rows = []
-    for v in ("none", TABLES["table4_2"]["user-compliant SAC"], TABLES["table4_2"]["user-compliant SAC, footprint risk"]):
+    for v in ("none", TABLES["table4_2"]["user-compliant SAC"], TABLES["table4_2"]["user-compliant SAC, literal risk (Eq. 4.10-4.11)"]):
         p = next((q for q in (cell_path(f, v, "laggy") for f in folders(cells, v)) if q.exists()), None)
         eps = json.loads(p.read_text()).get("episodes") if p else None
         if eps:
@@ -693,7 +698,7 @@ def run_table4(args) -> dict:
             rows.append(ep)
     if rows:
         draw_trajectories(compose("evaluate_shared"), rows, out / "trajectories_laggy.png",
-                          "laggy user on the combined WST scenario: unassisted vs assisted (literal and footprint risk)")
+                          "laggy user on the combined WST scenario: unassisted vs assisted (footprint and literal risk)")
     return texts
 
 

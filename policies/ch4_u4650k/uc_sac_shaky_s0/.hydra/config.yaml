@@ -1,7 +1,60 @@
 world:
-  name: arena
+  name: procedural
   file: null
   max_steps: null
+  generator:
+    rows:
+    - 2
+    - 3
+    cols:
+    - 2
+    - 4
+    cell_size: 5.0
+    corridor_width:
+    - 1.0
+    - 2.0
+    junction_min: 1.5
+    door_width:
+    - 0.9
+    - 1.2
+    room_p: 0.45
+    hall_p: 0.3
+    open_hall_p: 0.0
+    open_hall_pillars:
+    - 0
+    - 1
+    loop_p: 0.15
+    stub_p: 0.25
+    ramp_p: 0.35
+    side_room_p: 0.4
+    incline:
+    - 0.05
+    - 0.1
+    tables:
+    - 0
+    - 2
+    beds:
+    - 0
+    - 1
+    pillars:
+    - 0
+    - 2
+    door_keepout: 1.3
+    mirror_p: 0.5
+    resolution: 0.05
+    wall_thickness: 0.1
+    wall_height: 1.0
+    inflate: 0.34
+    n_goals: 3
+    goal_distance:
+    - 2.0
+    - 8.0
+    goal_clearance: 0.45
+    goal_radius: 0.5
+    start_clearance: 0.95
+    max_path_ratio: 1.5
+    max_steps: 1500
+    regenerate_every: 20
 robot:
   length: 1.1
   width: 0.64
@@ -39,6 +92,7 @@ sensors:
       min_range: 0.03
       rays_per_cone: 7
       rows: 1
+      row_spread_deg: 10.0
       noise_std: 0.0
   history: 1
   max_goal_distance: 10.0
@@ -63,8 +117,8 @@ sensors:
   - key: imu
     index:
     - 1
-    low: ${neg:${deg2rad:${task.task.overturn_deg}}}
-    high: ${deg2rad:${task.task.overturn_deg}}
+    low: ${neg:${deg2rad:${task.overturn_deg}}}
+    high: ${deg2rad:${task.overturn_deg}}
 physics:
   time_step: 0.01
   control_period: 0.05
@@ -75,28 +129,30 @@ randomization:
   resample_every: 10
   period_jitter_mean: 0.0
 task:
-  task:
-    reset_mode: train
-    scenario: null
-    crash_range: 0.05
-    overturn_deg: 30.0
-    stuck_steps: 100
-    stuck_distance: 0.05
-    stuck_yaw: 0.1
-    max_steps: null
-    pose_source: odometry
-    start_lateral_jitter: 0.15
-    start_yaw_jitter_deg: 30.0
-    start_goal_clearance: 1.0
-    arena_clearance: 0.9
-    eval_start_jitter: 0.0
-    eval_yaw_jitter_deg: 0.0
+  reset_mode: train
+  scenario: null
+  crash_range: 0.05
+  overturn_deg: 30.0
+  stuck_steps: 100
+  stuck_distance: 0.05
+  stuck_yaw: 0.1
+  stuck_terminates: true
+  max_steps: null
+  pose_source: odometry
+  start_lateral_jitter: 0.15
+  start_yaw_jitter_deg: 30.0
+  start_goal_clearance: 1.0
+  start_at_handover: false
+  arena_clearance: 0.9
+  eval_start_jitter: 0.0
+  eval_yaw_jitter_deg: 0.0
+  scenario_weights: null
   reward:
     mode: shared_control
     l_d: 5.0
-    l_s: 1.0
+    l_s: 0.25
     l_g: 1.0
-    alpha: -0.25
+    alpha: -0.05
     d_min: 0.1
     d_min_window: 20
     beta1: -0.25
@@ -105,21 +161,28 @@ task:
     goal_reward: 100.0
     time_penalty: -0.1
     crash_reward: -100.0
+    stuck_reward: -50.0
     survival: 0.1
     l_p: -0.5
-    k: 5.0
-    min_safety_range: 0.25
+    k: 10.0
+    min_safety_range: 0.1
     l_v: 0.2
   user_model:
-    checkpoint: policies/sac_wst/policy.pt
+    checkpoint: policies/generalist/policy.pt
     deterministic: false
   prior:
     scale: 0.3
     window: null
+    min_scale: 0.05
   risk:
     min_safety_range: ${task.reward.min_safety_range}
     reverse: rear_side
+    side_deg: 75.0
     enabled: true
+    mode: literal
+    horizon: 0.5
+    scale: 0.05
+    reach: 1.5
   observation:
   - key: sonar
     low: 0.0
@@ -138,10 +201,10 @@ task:
     low: 0.0
     high: 1.0
 user:
-  name: twitchy
-  target_divergence: 1.2
-  _target_: wcrl.envs.users.TwitchyUser
-  p: 0.45
+  name: shaky
+  target_divergence: 0.3
+  _target_: wcrl.envs.users.ShakyUser
+  sigma: 0.6
   seed: 0
 seed: 0
 algo:
@@ -166,20 +229,32 @@ algo:
   tau: 0.005
   lr: 0.0003
 train:
-  total_steps: 150000
+  total_steps: 500000
   num_envs: 8
   frames_per_batch: 64
   init_random_steps: 5000
   utd_ratio: 0.25
   batch_size: 256
+  min_buffer_size: null
   buffer_size: 1000000
+  worlds: null
   grad_clip: null
   eval_every: 25000
-  eval_episodes: 5
+  eval_episodes: 8
+  eval_scenarios: null
+  eval_start_jitter: 0.1
+  eval_yaw_jitter_deg: 5.0
+  best_metric: return
   checkpoint_every: 25000
-  save_buffer: false
+  keep_every: 50000
+  save_buffer: true
   resume: auto
   torch_threads: 1
+  device: auto
+  collector: sync
+  collector_workers: null
+  collector_start: auto
+  matmul_precision: highest
   fused_optimizer: true
   progress_bar: false
 logger:

@@ -142,10 +142,11 @@ task:
   start_lateral_jitter: 0.15
   start_yaw_jitter_deg: 30.0
   start_goal_clearance: 1.0
+  start_at_handover: false
   arena_clearance: 0.9
   eval_start_jitter: 0.0
   eval_yaw_jitter_deg: 0.0
-  action_repeat: 1
+  scenario_weights: null
   reward:
     mode: shared_control
     l_d: 5.0
@@ -163,8 +164,8 @@ task:
     stuck_reward: -50.0
     survival: 0.1
     l_p: -0.5
-    k: 5.0
-    min_safety_range: 0.25
+    k: 10.0
+    min_safety_range: 0.1
     l_v: 0.2
   user_model:
     checkpoint: policies/generalist/policy.pt
@@ -178,6 +179,10 @@ task:
     reverse: rear_side
     side_deg: 75.0
     enabled: true
+    mode: literal
+    horizon: 0.5
+    scale: 0.05
+    reach: 1.5
   observation:
   - key: sonar
     low: 0.0

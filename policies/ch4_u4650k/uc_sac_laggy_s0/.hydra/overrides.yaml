@@ -1,0 +1,6 @@
+- +experiment=assist
+- user=laggy
+- seed=0
+- train.eval_episodes=8
+- train.save_buffer=true
+- train.progress_bar=false
