@@ -1,0 +1,7 @@
+- +experiment=assist
+- task.risk.mode=footprint
+- seed=0
+- train.eval_episodes=8
+- train.save_buffer=true
+- train.progress_bar=false
+- user=twitchy
