@@ -374,3 +374,30 @@ def test_table5_5_assist_takes_manifest_names_and_checkpoint_paths(tmp_path):
     assert assist_row(str(ckpt), manifest) == ("uc_sac_laggy_footprint_dr_s0", str(ckpt))
     with pytest.raises(SystemExit, match="no_such_model"):
         assist_row("no_such_model", manifest)
+
+
+def test_fig4_3_levels_cached_with_their_settings(tmp_path, monkeypatch):
+    """A cached Fig. 4.3 level is reused only with the same episodes and user model: a level of an older
+    sweep (another episode count) is run again, and records what it was run with."""
+    from wcrl import evaluate_shared
+    from wcrl.reproduce import chapter4
+
+    calls = []
+
+    def fake(cfg, user, label=None):
+        calls.append(int(cfg.eval.episodes))
+        return {"episodes": int(cfg.eval.episodes), "success_rate": 0.5, "crash_rate": 0.5, "step_ratio": 0.3,
+                "steps": 10.0, "reward": 1.0}, _shared_rows()
+
+    monkeypatch.setattr(evaluate_shared, "evaluate_user", fake)
+    monkeypatch.setattr(chapter4, "SWEEP", {"laggy": ("p", (0.55,))})
+    monkeypatch.setattr(chapter4, "_plot_sweep", lambda *a, **k: None)
+    args = ["fig4_3", "--num-envs", "1", "--out", str(tmp_path)]
+    main([*args, "--episodes", "2"])
+    main([*args, "--episodes", "2"])
+    assert calls == [2]  # cached
+    level = json.loads((tmp_path / "sweep" / "laggy_p0.55.json").read_text())
+    assert level["settings"]["episodes"] == 2 and level["settings"]["user_model"] == "policies/generalist/policy.pt"
+    main([*args, "--episodes", "3"])
+    assert calls == [2, 3]  # other settings: run again
+    assert "| laggy | p=0.55 |" in (tmp_path / "fig4_3.md").read_text()

@@ -103,7 +103,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=20)
     p.add_argument("--num-envs", type=int, default=4)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default=str(RESULTS / "ch4"))
+    p.add_argument("--out", default=str(RESULTS / "ch4" / CH4_OUT))
     p.add_argument("--force", action="store_true", help="rerun cached levels")
 
     p = sub.add_parser("table5_5", help="Sec. 5.5: head control with and without assistance, simulated")
@@ -162,7 +162,7 @@ def all_argvs(args) -> list[list[str]]:
             if args.from_shipped and t != "hall":
                 a.append("--from-shipped")
         else:
-            a += ["--out", str(out / "ch5" if t == "table5_5" else out / "ch4" / CH4_OUT if t == "table4" else out / "ch4")]
+            a += ["--out", str(out / "ch5" if t == "table5_5" else out / "ch4" / CH4_OUT)]
             if args.num_envs is not None:
                 a += ["--num-envs", str(args.num_envs)]
             if args.force and t != "table5_5":

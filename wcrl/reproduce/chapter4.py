@@ -712,7 +712,9 @@ def run_fig4_3(args) -> dict:
     For each noise model (laggy p, shaky sigma, twitchy p) and level, the shipped autonomous policy
     (``task.user_model``) drives the combined WST scenario with its command corrupted by the noise and
     executed directly (``assist=none``). Plots episode reward, episode steps and success rate against
-    the level (``fig4_3.png``) and writes ``fig4_3.md``; runs are cached in ``<out>/sweep/``."""
+    the level (``fig4_3.png``) and writes ``fig4_3.md``; runs are cached in ``<out>/sweep/``, each with its
+    settings (:func:`settings`: episodes, envs, seed, the user model and its SHA-256), and reused only with the
+    same (a level cached before settings were recorded: as it is)."""
     from omegaconf import OmegaConf
 
     from ..config import compose
@@ -721,19 +723,23 @@ def run_fig4_3(args) -> dict:
     out = Path(args.out)
     cfg = compose("evaluate_shared", ["assist=none", f"eval.episodes={args.episodes}", f"eval.num_envs={args.num_envs}",
                                       f"seed={args.seed}", "eval.draw_episodes=0"])
+    user_model = OmegaConf.select(cfg, "task.user_model.checkpoint")
+    wanted = settings("none", args, None if user_model is None else str(user_model))
     results: dict[str, list] = {}
     for noise, (param, levels) in SWEEP.items():
         results[noise] = []
         for level in levels:
             path = out / "sweep" / f"{noise}_{param}{level:g}.json"
-            if path.exists() and not args.force:
-                s = json.loads(path.read_text())
+            cached = json.loads(path.read_text()) if path.exists() and not args.force else None
+            if cached is not None and same_settings(cached.get("settings", wanted), wanted):
+                s = cached
             else:
                 user = load_user_config(noise)
                 OmegaConf.set_struct(user, False)
                 user[param] = float(level)
                 s, rows = evaluate_user(cfg, user, label=f"{noise} {param}={level:g}")
                 s.update(counts(rows))
+                s["settings"] = wanted  # a level of another user model, episode count or seed is run again
                 path.parent.mkdir(parents=True, exist_ok=True)
                 path.write_text(json.dumps(s))
                 print(f"{noise:8s} {param}={level:<5g} SR {s['success_rate']:.3f} reward {s['reward']:.1f} "
