@@ -21,8 +21,9 @@
 
 Outputs (``--out`` changes the folder): ``docs/results/table3_4.md``, ``table3_5.md``, ``hall.md``
 (with the evaluation folders ``table3_4/``, ``table3_5/``, ``hall/``), ``docs/results/ch4/``
-(``user4650k/``: ``table4_*.md``, ``fig4_7*.md|png`` and the cached cells of the committed runs;
-``fig4_3.md|png``, ``risk_scale.md|json``, the cached ``sweep/``) and ``docs/results/ch5/table5_5.md``. Rates carry their 95 % Wilson score interval
+(``user4650k/``, the current user: ``table4_*.md``, ``fig4_7*.md|png``, ``fig4_3.md|png``, the cached cells of
+the committed runs and the sweep's levels; ``risk_scale.md|json``) and ``docs/results/ch5/table5_5.md``. Rates
+carry their 95 % Wilson score interval
 (:mod:`wcrl.reproduce.stats`); ``--from`` is described in :mod:`wcrl.reproduce.runs` (Chapter 4:
 :mod:`wcrl.reproduce.chapter4`).
 """
