@@ -401,3 +401,26 @@ def test_fig4_3_levels_cached_with_their_settings(tmp_path, monkeypatch):
     main([*args, "--episodes", "3"])
     assert calls == [2, 3]  # other settings: run again
     assert "| laggy | p=0.55 |" in (tmp_path / "fig4_3.md").read_text()
+
+
+def test_fig4_3_noise_free_level_evaluated_once(tmp_path, monkeypatch):
+    """Level 0 is the same noise-free user for every noise model: the sweep evaluates it once and the
+    three curves share it."""
+    from wcrl import evaluate_shared
+    from wcrl.reproduce import chapter4
+
+    calls = []
+
+    def fake(cfg, user, label=None):
+        calls.append(label)
+        return {"episodes": int(cfg.eval.episodes), "success_rate": 0.5, "crash_rate": 0.5, "step_ratio": 0.3,
+                "steps": 10.0, "reward": 1.0}, _shared_rows()
+
+    monkeypatch.setattr(evaluate_shared, "evaluate_user", fake)
+    monkeypatch.setattr(chapter4, "SWEEP", {"laggy": ("p", (0.0, 0.55)), "shaky": ("sigma", (0.0,)),
+                                            "twitchy": ("p", (0.0, 0.45))})
+    monkeypatch.setattr(chapter4, "_plot_sweep", lambda *a, **k: None)
+    main(["fig4_3", "--num-envs", "1", "--out", str(tmp_path), "--episodes", "2"])
+    assert calls == ["laggy p=0", "laggy p=0.55", "twitchy p=0.45"]
+    text = (tmp_path / "fig4_3.md").read_text()
+    assert "| shaky | sigma=0 |" in text and "| twitchy | p=0 |" in text

@@ -714,7 +714,9 @@ def run_fig4_3(args) -> dict:
     executed directly (``assist=none``). Plots episode reward, episode steps and success rate against
     the level (``fig4_3.png``) and writes ``fig4_3.md``; runs are cached in ``<out>/sweep/``, each with its
     settings (:func:`settings`: episodes, envs, seed, the user model and its SHA-256), and reused only with the
-    same (a level cached before settings were recorded: as it is)."""
+    same (a level cached before settings were recorded: as it is). Level 0 is the same noise-free user for every
+    noise model (each user's draws come from its own generator, and with p = 0 or sigma = 0 every one of them
+    emits the clean command), so it is evaluated once and shared by the three curves."""
     from omegaconf import OmegaConf
 
     from ..config import compose
@@ -730,8 +732,8 @@ def run_fig4_3(args) -> dict:
         results[noise] = []
         for level in levels:
             path = out / "sweep" / f"{noise}_{param}{level:g}.json"
-            cached = json.loads(path.read_text()) if path.exists() and not args.force else None
-            if cached is not None and same_settings(cached.get("settings", wanted), wanted):
+            cached = _cached_level(out / "sweep", noise, param, level, wanted) if not args.force else None
+            if cached is not None:
                 s = cached
             else:
                 user = load_user_config(noise)
@@ -750,6 +752,21 @@ def run_fig4_3(args) -> dict:
     _plot_sweep(results, out / "fig4_3.png")
     print(text)
     return results
+
+
+def _cached_level(sweep: Path, noise: str, param: str, level: float, wanted: dict) -> dict | None:
+    """The cached result of one Fig. 4.3 level run with the ``wanted`` settings, or None. Level 0 (the
+    noise-free user) may come from any noise model's level-0 file (:func:`run_fig4_3`)."""
+    names = [f"{noise}_{param}{level:g}.json"]
+    if level == 0:
+        names += [f"{n}_{p}0.json" for n, (p, _) in SWEEP.items() if n != noise]
+    for name in names:
+        path = sweep / name
+        if path.exists():
+            cached = json.loads(path.read_text())
+            if same_settings(cached.get("settings", wanted), wanted):
+                return cached
+    return None
 
 
 def fig4_3_table(results: dict, episodes: int, seed: int) -> str:
