@@ -731,7 +731,7 @@ def run_fig4_3(args) -> dict:
     for noise, (param, levels) in SWEEP.items():
         results[noise] = []
         for level in levels:
-            path = out / "sweep" / f"{noise}_{param}{level:g}.json"
+            path = out / "sweep" / _level_file(noise, param, level)
             cached = _cached_level(out / "sweep", noise, param, level, wanted) if not args.force else None
             if cached is not None:
                 s = cached
@@ -754,12 +754,17 @@ def run_fig4_3(args) -> dict:
     return results
 
 
+def _level_file(noise: str, param: str, level: float) -> str:
+    """The cache file name of one Fig. 4.3 level (``laggy_p0.55.json``)."""
+    return f"{noise}_{param}{level:g}.json"
+
+
 def _cached_level(sweep: Path, noise: str, param: str, level: float, wanted: dict) -> dict | None:
     """The cached result of one Fig. 4.3 level run with the ``wanted`` settings, or None. Level 0 (the
     noise-free user) may come from any noise model's level-0 file (:func:`run_fig4_3`)."""
-    names = [f"{noise}_{param}{level:g}.json"]
+    names = [_level_file(noise, param, level)]
     if level == 0:
-        names += [f"{n}_{p}0.json" for n, (p, _) in SWEEP.items() if n != noise]
+        names += [_level_file(n, p, 0.0) for n, (p, _) in SWEEP.items() if n != noise]
     for name in names:
         path = sweep / name
         if path.exists():
