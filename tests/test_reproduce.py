@@ -363,6 +363,41 @@ def test_select_chooses_a_checkpoint_on_the_training_world(tiny_checkpoint, tmp_
     assert all("wst_unseen" not in p.name for p in (run / "select").iterdir())
 
 
+def test_select_window_and_reuse_of_scored_candidates(tmp_path, monkeypatch):
+    """--from-step leaves out the step files before the window (best.pt and last.pt stay); a second
+    selection reuses each candidate's evaluation and scores again only a file that changed."""
+    import wcrl.evaluate
+    from wcrl.reproduce.__main__ import main
+
+    calls = []
+
+    def fake(cfg, out_dir):
+        calls.append(Path(cfg.checkpoint).name)
+        full = 1.0 if Path(cfg.checkpoint).name == "step_200.pt" else 0.0
+        summary = [{"scenario": sc, "full_success": full, "goal_success": full, "reward": 1.0} for sc in ("sc1", "sc2")]
+        out_dir.mkdir(parents=True, exist_ok=True)
+        (out_dir / "eval_summary.json").write_text(json.dumps({"summary": summary, "latency": {}}))
+        return {"summary": summary, "latency": {}}
+
+    monkeypatch.setattr(wcrl.evaluate, "evaluate", fake)
+    ck = tmp_path / "run" / "checkpoints"
+    ck.mkdir(parents=True)
+    for name in ("best.pt", "last.pt", "step_50.pt", "step_100.pt", "step_200.pt"):
+        (ck / name).write_bytes(name.encode())
+    args = ["select", "--run", str(tmp_path / "run"), "--episodes", "3", "--from-step", "100"]
+    out = main(args)
+    assert calls == ["best.pt", "last.pt", "step_100.pt", "step_200.pt"]
+    assert out["chosen"].endswith("step_200.pt") and out["from_step"] == 100
+    assert "step files from 100" in (tmp_path / "run" / "select.md").read_text()
+    (ck / "last.pt").write_bytes(b"a newer last state")
+    calls.clear()
+    assert main(args)["chosen"].endswith("step_200.pt")
+    assert calls == ["last.pt"]  # the others were scored on the same files with the same settings
+    calls.clear()
+    main([*args[:4], "4", *args[5:]])  # other settings: all again
+    assert len(calls) == 4
+
+
 def test_table5_5_assist_takes_manifest_names_and_checkpoint_paths(tmp_path):
     from wcrl.reproduce.chapter5 import assist_row
     ckpt = tmp_path / "uc_sac_laggy_footprint_dr_s0" / "checkpoints" / "best.pt"
