@@ -293,3 +293,21 @@ def test_assist_variant_group_names_each_table_row():
                      "agreeability": "sac_agreeability_laggy"}
     assert set(names.values()) == set(TABLES["table4_2"].values()) - {"none"}
     assert TABLES["fig4_7"] == {"risk-aware": names["footprint"], "no risk": names["norisk"]}
+
+
+def test_a_footprint_risk_with_other_parameters_is_its_own_variant():
+    """A footprint-risk run whose ``task.risk`` parameters differ from the defaults gets their suffix
+    (:func:`wcrl.reproduce.runs.risk_parameters`), so it is never pooled with the default footprint runs."""
+    from omegaconf import OmegaConf
+
+    from wcrl.config import compose
+    from wcrl.reproduce.runs import Run
+
+    def name(*extra):
+        ov = [*ASSIST, "+assist_variant=footprint", *extra]
+        return shared_control_variant(Run(Path("x"), "x", OmegaConf.to_container(compose("train", ov), resolve=False), ov))
+
+    assert name() == "uc_sac_laggy_footprint"
+    assert name("task.risk.horizon=0.5", "task.risk.min_safety_range=0.1") == "uc_sac_laggy_footprint"
+    assert name("task.risk.horizon=0.25", "task.risk.min_safety_range=0.05") == "uc_sac_laggy_footprint_h0.25_m0.05"
+    assert name("task.risk.scale=0.02", "task.risk.reach=2.0") == "uc_sac_laggy_footprint_s0.02_r2"

@@ -13,6 +13,7 @@
     python -m wcrl.reproduce study --runs <folder> [--kind joystick|head]   # Sec. 4.6.3 / 5.5 from recorded runs
     python -m wcrl.reproduce select --run outputs/train/<run> [--episodes 10]  # the checkpoint to ship (wst_train only)
     python -m wcrl.reproduce risk_scale [--steps 3000]                       # the Eq. 4.10-4.11 risk per world, unassisted
+    python -m wcrl.reproduce risk_calibration [--steps 16000]                # how well each risk setting foresees a crash
     python -m wcrl.reproduce training_starts [--starts 20]                   # Sec. 3.5.1 starts the scripted driver recovers from
     python -m wcrl.reproduce curves --runs outputs/train/a outputs/train/b  # in-training eval curves side by side
     python -m wcrl.reproduce coverage [--worlds procedural wst_train] [--set k=v]  # training starts that see open space
@@ -116,6 +117,7 @@ def parser() -> argparse.ArgumentParser:
 
     from .coverage import add_parser as _add_coverage
     from .curves import add_parser as _add_curves
+    from .risk_calibration import add_parser as _add_risk_calibration
     from .risk_scale import add_parser as _add_risk_scale
     from .select import add_parser as _add_select
     from .training_starts import add_parser as _add_training_starts
@@ -123,6 +125,7 @@ def parser() -> argparse.ArgumentParser:
     from .approach import add_parser as _add_approach
     _add_select(sub)
     _add_risk_scale(sub)
+    _add_risk_calibration(sub)
     _add_training_starts(sub)
     _add_curves(sub)
     _add_coverage(sub)
@@ -223,6 +226,9 @@ def main(argv: list[str] | None = None):
     if args.table == "risk_scale":
         from .risk_scale import run_risk_scale
         return run_risk_scale(args)
+    if args.table == "risk_calibration":
+        from .risk_calibration import run_risk_calibration
+        return run_risk_calibration(args)
     if args.table == "training_starts":
         from .training_starts import run_training_starts
         return run_training_starts(args)

@@ -25,6 +25,8 @@ seeds) is reported beside it.
 """
 from __future__ import annotations
 
+import math
+
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -182,7 +184,8 @@ def shared_control_variant(run: Run) -> str | None:
     shared-control run): ``<algo>_<user>`` (``algo.name``: uc_sac | sac_agreeability; ``user.name``),
     then ``_norisk`` (``algo.loss.risk_discount`` false: the Fig. 4.7 ablation) or ``_riskoff``
     (``task.risk.enabled`` false: risk 0 in the observation as well, a variant of no table), ``_<mode>``
-    for a ``task.risk.mode`` other than ``literal`` (``_footprint``), ``_dr``
+    for a ``task.risk.mode`` other than ``literal`` (``_footprint``, then :func:`risk_parameters`' suffix for
+    parameters changed from the defaults: ``_footprint_h0.25_m0.05``), ``_dr``
     (:func:`randomized`) and the training world: none for :data:`ASSIST_WORLD` (the world
     ``+experiment=assist`` trains in), ``_wst`` for wst_train, ``_<world>`` for any other (``_arena``:
     the thesis's arena, the world of the shipped ``policies/uc_sac_*`` models without a suffix, so
@@ -198,11 +201,32 @@ def shared_control_variant(run: Run) -> str | None:
         name += "_norisk"
     mode = _select(cfg, "task.risk.mode") or "literal"
     if mode != "literal" and not _off(cfg, "task.risk.enabled"):
-        name += f"_{mode}"
+        name += f"_{mode}" + risk_parameters(cfg)
     if randomized(cfg):
         name += "_dr"
     world = _select(cfg, "world.name") or run.choice("world") or ASSIST_WORLD
     return name + ("" if world == ASSIST_WORLD else "_wst" if world == "wst_train" else f"_{world}")
+
+
+#: the footprint risk's parameters as ``envs/risk.py`` defaults them (``min_safety_range``: the reward's), with
+#: the letter that names a changed one in a variant (``uc_sac_laggy_footprint_h0.25_m0.05``)
+RISK_PARAMETERS = (("horizon", "h", 0.5), ("min_safety_range", "m", None), ("scale", "s", 0.05), ("reach", "r", 1.5))
+
+
+def risk_parameters(cfg: dict) -> str:
+    """The suffix that names the ``task.risk`` parameters of a footprint-risk run that differ from the defaults
+    (:data:`RISK_PARAMETERS`; ``min_safety_range`` against ``task.reward.min_safety_range``, else 0.10), ``""``
+    when none does: runs with different risks are different variants."""
+    out = ""
+    for key, letter, default in RISK_PARAMETERS:
+        if default is None:
+            default = _select(cfg, "task.reward.min_safety_range", 0.10)
+        value = _select(cfg, f"task.risk.{key}")
+        if isinstance(value, str) and value.startswith("${"):  # an unresolved .hydra/config.yaml: the interpolated default
+            continue
+        if value is not None and default is not None and not math.isclose(float(value), float(default)):
+            out += f"_{letter}{float(value):g}"
+    return out
 
 
 def cache_key(run: Run, root: str | Path) -> Path:
