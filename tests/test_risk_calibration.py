@@ -66,3 +66,18 @@ def test_risk_calibration_scores_a_short_rollout(tmp_path):
             assert math.isnan(v[k]) or 0.0 <= v[k] <= 1.0
     text = (tmp_path / "risk_calibration.md").read_text()
     assert "| laggy | 80 |" in text and "Chosen:" in text and (tmp_path / "risk_calibration.json").is_file()
+
+
+def test_the_imminent_variant_is_the_committed_calibrations_choice():
+    """``+assist_variant=imminent`` trains with the risk that the committed ``risk_calibration`` chose."""
+    import json
+
+    from wcrl.config import compose
+    from wcrl.reproduce.common import RESULTS
+
+    chosen = json.loads((RESULTS / "ch4" / "risk_calibration" / "risk_calibration.json").read_text())["chosen"]
+    cfg = compose("train", ["+experiment=assist", "user=laggy", "+assist_variant=imminent"])
+    for o in chosen["overrides"]:
+        key, value = o.split("=")
+        got = cfg.task.risk[key.rsplit(".", 1)[1]]
+        assert (got == value) if key.endswith(".mode") else float(got) == float(value), key
