@@ -309,7 +309,7 @@ def test_table4_cli_from_cached_cells(tmp_path, monkeypatch):
     pol = tmp_path / "pol"
     pol.mkdir()
     (pol / "provenance.json").write_text("{}")
-    shipped = ("uc_sac_laggy", "uc_sac_laggy_footprint", "uc_sac_laggy_norisk")
+    shipped = ("uc_sac_laggy", "uc_sac_laggy_footprint", "uc_sac_laggy_norisk", chapter4.IMMINENT.format(user="laggy"))
     monkeypatch.setattr(chapter4, "load_manifest", lambda path: {v: str(pol / "policy.pt") for v in shipped})
     out = tmp_path / "ch4"
     s = summarise(_shared_rows(), "x", "u")

@@ -183,11 +183,12 @@ def test_table4_from_pools_seeds_marks_missing_and_judges_the_claims(tmp_path, m
     assert "missing (96 % / 10 % / 0.70)" in main_row  # the thesis's row: the footprint-risk model, not in the folder
     assert any(line.startswith("| user-compliant SAC, literal risk (Eq. 4.10-4.11) | ") and "seeds" in line
                for line in texts["table4_2"].splitlines())  # the literal-risk runs have their own row
-    assert "Rows without any cell" not in texts["table4_2"]
+    # a variant row with no run in the folder is left out and named (the imminent risk has none here)
+    assert "Rows without any cell, not shown: user-compliant SAC, imminent risk.\n" in texts["table4_2"]
     none_row = next(line for line in texts["table4_2"].splitlines() if line.startswith("| no assistance |"))
     assert "seeds" not in none_row and Path("out/cells/none__laggy.json").is_file()  # built in: one cell, no seeds
     assert ("Missing (not in the folder; --shipped-fallback evaluates the shipped ones): sac_agreeability_laggy, "
-            "uc_sac_laggy_footprint.") in Path("out/table4_2.md").read_text()
+            "uc_sac_laggy_footprint, uc_sac_laggy_footprint_h0.25_m0.05.") in Path("out/table4_2.md").read_text()
 
     pol = tmp_path / "shipped"
     pol.mkdir()
@@ -268,7 +269,7 @@ def test_committed_tables_regenerate_from_committed_cells(tmp_path, monkeypatch)
     monkeypatch.setattr("wcrl.evaluate_shared.draw_trajectories", lambda *a, **k: None)
     monkeypatch.setattr("wcrl.reproduce.chapter4.plot_risk", lambda *a, **k: None)
     texts = main(["table4", "--episodes", "100", "--num-envs", "10", "--out", str(out)])
-    assert set(texts) == {"table4_1", "table4_2", "table4_3", "fig4_7", "fig4_7_literal"}
+    assert set(texts) == {"table4_1", "table4_2", "table4_3", "fig4_7", "fig4_7_imminent", "fig4_7_literal"}
     for name, text in texts.items():
         committed = (RESULTS / "ch4" / CH4_OUT / f"{name}.md").read_text()
         assert (out / f"{name}.md").read_text() == committed, name
@@ -285,14 +286,15 @@ def test_assist_variant_group_names_each_table_row():
     from wcrl.reproduce.runs import Run
 
     names = {}
-    for choice in ("footprint", "literal", "norisk", "agreeability"):
+    for choice in ("footprint", "imminent", "literal", "norisk", "agreeability"):
         ov = [*ASSIST, f"+assist_variant={choice}"]
         cfg = OmegaConf.to_container(compose("train", ov), resolve=False)
         names[choice] = shared_control_variant(Run(Path("x"), "x", cfg, ov))
-    assert names == {"footprint": "uc_sac_laggy_footprint", "literal": "uc_sac_laggy", "norisk": "uc_sac_laggy_norisk",
-                     "agreeability": "sac_agreeability_laggy"}
+    assert names == {"footprint": "uc_sac_laggy_footprint", "imminent": "uc_sac_laggy_footprint_h0.25_m0.05",
+                     "literal": "uc_sac_laggy", "norisk": "uc_sac_laggy_norisk", "agreeability": "sac_agreeability_laggy"}
     assert set(names.values()) == set(TABLES["table4_2"].values()) - {"none"}
     assert TABLES["fig4_7"] == {"risk-aware": names["footprint"], "no risk": names["norisk"]}
+    assert TABLES["fig4_7_imminent"] == {"risk-aware": names["imminent"], "no risk": names["norisk"]}
 
 
 def test_a_footprint_risk_with_other_parameters_is_its_own_variant():

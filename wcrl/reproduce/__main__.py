@@ -85,7 +85,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--num-envs", type=int, default=4)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default=str(RESULTS / "ch4" / CH4_OUT))
-    p.add_argument("--only", default=None, help="comma-separated: table4_1,table4_2,table4_3,fig4_7,fig4_7_literal (default: all)")
+    p.add_argument("--only", default=None, help="comma-separated: table4_1,table4_2,table4_3,fig4_7,fig4_7_imminent,fig4_7_literal (default: all)")
     p.add_argument("--force", action="store_true", help="rerun cached cells")
     p.add_argument("--variants", default=None, help="comma-separated: evaluate only these variants' cells, write no table")
     p.add_argument("--max-steps", type=int, default=None, help="episode step limit (default: the world's max_steps)")

@@ -114,23 +114,31 @@ FIG_4_7_CLAIMS = "risk awareness: success +>5 %, lower crash rate, clearance ~+8
 #: literal Eq. 4.10-4.11 risk was shown to fail on the track (docs/decisions.md "A risk of what the command
 #: does": 500k steps with the 4.65M user, 100 episodes per user, about one goal of 11 and the chair stalled);
 #: the literal models stay as their own rows.
+#: UC-SAC with the footprint risk that flags imminent crashes (``+assist_variant=imminent``, docs/decisions.md "A
+#: risk that flags what crashes"), as :func:`wcrl.reproduce.runs.shared_control_variant` names its runs
+IMMINENT = "uc_sac_{user}_footprint_h0.25_m0.05"
 TABLES = {
     "table4_1": {"none": "none", "shaky": "uc_sac_shaky_footprint", "laggy": "uc_sac_laggy_footprint",
                  "twitchy": "uc_sac_twitchy_footprint",
                  # variants of the models (not in the thesis's table)
+                 "laggy, imminent risk": IMMINENT.format(user="laggy"),
                  "laggy, no risk discount": "uc_sac_laggy_norisk",
                  "laggy, literal risk (Eq. 4.10-4.11)": "uc_sac_laggy"},
     "table4_2": {"no assistance": "none", "original SAC + agreeability": "sac_agreeability_laggy",
                  "user-compliant SAC": "uc_sac_laggy_footprint",
+                 "user-compliant SAC, imminent risk": IMMINENT.format(user="laggy"),
                  "user-compliant SAC, literal risk (Eq. 4.10-4.11)": "uc_sac_laggy",
                  "user-compliant SAC, no risk discount": "uc_sac_laggy_norisk"},
     # risk awareness (the footprint risk) against the same model without the risk discount
     "fig4_7": {"risk-aware": "uc_sac_laggy_footprint", "no risk": "uc_sac_laggy_norisk"},
+    # the imminent-crash footprint risk against the same ablation
+    "fig4_7_imminent": {"risk-aware": IMMINENT.format(user="laggy"), "no risk": "uc_sac_laggy_norisk"},
     # the literal Eq. 4.10-4.11 risk against the same ablation
     "fig4_7_literal": {"risk-aware": "uc_sac_laggy", "no risk": "uc_sac_laggy_norisk"},
     "table4_3": {"no assistance": "none", "user-compliant SAC": "uc_sac_laggy_footprint", "DLAFF (sonar)": "dlaff_sonar",
                  "DLAFF (LiDAR)": "dlaff_lidar",
                  # the variants of the laggy model that Table 4.2 shows as well (not in the thesis's table)
+                 "user-compliant SAC, imminent risk": IMMINENT.format(user="laggy"),
                  "user-compliant SAC, literal risk (Eq. 4.10-4.11)": "uc_sac_laggy",
                  "user-compliant SAC, no risk discount": "uc_sac_laggy_norisk"},
 }
@@ -160,6 +168,14 @@ CLAIMS = {
                        "crash_rate"),
                  Claim("user-compliant SAC reaches more goals than original SAC + agreeability", "user-compliant SAC",
                        "original SAC + agreeability", "success_rate"),
+                 Claim("user-compliant SAC with the imminent risk reaches more goals than no assistance",
+                       "user-compliant SAC, imminent risk", "no assistance", "success_rate"),
+                 Claim("user-compliant SAC with the imminent risk crashes less than no assistance",
+                       "user-compliant SAC, imminent risk", "no assistance", "crash_rate"),
+                 Claim("user-compliant SAC with the imminent risk reaches more goals than with the footprint risk",
+                       "user-compliant SAC, imminent risk", "user-compliant SAC", "success_rate"),
+                 Claim("user-compliant SAC with the imminent risk reaches more goals than original SAC + agreeability",
+                       "user-compliant SAC, imminent risk", "original SAC + agreeability", "success_rate"),
                  Claim("user-compliant SAC with the literal risk reaches more goals than no assistance",
                        "user-compliant SAC, literal risk (Eq. 4.10-4.11)", "no assistance", "success_rate"),
                  Claim("user-compliant SAC with the literal risk crashes less than no assistance",
@@ -176,7 +192,7 @@ CLAIMS = {
                Claim("risk awareness: a lower crash rate", "risk-aware", "no risk", "crash_rate"),
                Claim("risk awareness: more clearance", "risk-aware", "no risk", "clearance_m")),
 }
-CLAIMS["fig4_7_literal"] = CLAIMS["fig4_7"]
+CLAIMS["fig4_7_literal"] = CLAIMS["fig4_7_imminent"] = CLAIMS["fig4_7"]
 LOWER_IS_BETTER = ("crash_rate",)
 RULE = ("Claims, judged per user from the 95 % intervals (pooled over the seeds): **held** = the claimed-better row's "
         "interval lies wholly beyond the other's, the seed means differ by more than the claim's margin and the seeds' "

@@ -1,0 +1,10 @@
+- +experiment=assist
+- +assist_variant=footprint
+- user=laggy
+- seed=0
+- task.risk.horizon=0.25
+- task.risk.min_safety_range=0.05
+- task.risk.scale=0.05
+- train.eval_episodes=8
+- train.save_buffer=true
+- train.progress_bar=false
