@@ -104,7 +104,8 @@ def crash_labels(crash: np.ndarray, done: np.ndarray, positive: int, negative: i
 
 def collect(user: str, steps: int, seed: int = 0, num_envs: int = 4, overrides=()) -> dict:
     """The simulated ``user`` alone in the procedural buildings for about ``steps`` steps: ``{"sonar" [E, T, n],
-    "user_action" [E, T, 2], "crash" [E, T], "done" [E, T], "dt" (s), "layout", "robot"}``."""
+    "user_action" [E, T, 2], "crash" [E, T], "done" [E, T], "before", "safe" (:func:`crash_labels` [E, T]),
+    "layout", "robot"}``."""
     from ..envs.factory import make_env
     from ..envs.shared_control import user_passthrough_policy
     from .risk_scale import world_config
@@ -120,30 +121,26 @@ def collect(user: str, steps: int, seed: int = 0, num_envs: int = 4, overrides=(
     finally:
         env.close()
     shape = td.shape
-    return {"sonar": td["sonar"].numpy(), "user_action": td["user_action"].numpy(),
-            "crash": td["next", "crash"].reshape(shape).numpy(), "done": td["next", "done"].reshape(shape).numpy(),
-            "dt": dt, "layout": layout, "robot": robot}
-
-
-def _risk(setting: Setting, layout, robot):
-    from ..envs.risk import Risk
-
-    mode, h, m, s = setting
-    kw = {"mode": mode, "min_safety_range": m}
-    if mode != "literal":
-        kw.update(horizon=h, scale=s, v_max=robot.max_linear_speed, w_max=robot.max_angular_speed, robot=robot)
-    return Risk(layout, **kw)
+    crash, done = td["next", "crash"].reshape(shape).numpy(), td["next", "done"].reshape(shape).numpy()
+    before, safe = crash_labels(crash, done, round(POSITIVE_S / dt), round(NEGATIVE_S / dt))
+    return {"sonar": td["sonar"].numpy(), "user_action": td["user_action"].numpy(), "crash": crash, "done": done,
+            "before": before, "safe": safe, "layout": layout, "robot": robot}
 
 
 def score(setting: Setting, data: dict) -> dict:
-    """``{"hit", "false_alarm", "flagged", "n_before", "n_safe"}`` of ``setting`` on one user's :func:`collect`."""
+    """``{"hit", "false_alarm", "flagged", "n_before", "n_safe"}`` of ``setting`` on one user's :func:`collect`
+    (the risk transform built as the env builds it: :func:`wcrl.envs.shared_control.make_risk`)."""
     import torch
 
-    before, safe = crash_labels(data["crash"], data["done"], round(POSITIVE_S / data["dt"]), round(NEGATIVE_S / data["dt"]))
+    from ..envs.shared_control import make_risk
+
+    mode, h, m, s = setting
+    risk = {"mode": mode, "min_safety_range": m} | ({} if mode == "literal" else {"horizon": h, "scale": s})
     with torch.no_grad():
-        r = _risk(setting, data["layout"], data["robot"]).compute(torch.as_tensor(data["sonar"]),
-                                                                  torch.as_tensor(data["user_action"])).numpy()
+        r = make_risk({"risk": risk}, data["layout"], data["robot"]).compute(
+            torch.as_tensor(data["sonar"]), torch.as_tensor(data["user_action"])).numpy()
     flagged = r.max(-1) > THRESHOLD
+    before, safe = data["before"], data["safe"]
     rate = lambda mask: float(flagged[mask].mean()) if mask.any() else math.nan  # noqa: E731
     return {"hit": rate(before), "false_alarm": rate(safe), "flagged": float(flagged.mean()),
             "n_before": int(before.sum()), "n_safe": int(safe.sum())}
@@ -160,8 +157,7 @@ def choose(results: dict, max_false_alarm: float) -> Setting | None:
     those whose false-alarm rate is at most ``max_false_alarm`` for every user (None: no setting qualifies)."""
     ok = [s for s, by_user in results.items()
           if all(v["false_alarm"] == v["false_alarm"] and v["false_alarm"] <= max_false_alarm for v in by_user.values())]
-    return max(ok, key=lambda s: (_nanmean(v["hit"] for v in results[s].values()), -GRID.index(s)
-                                  if s in GRID else 0), default=None)
+    return max(ok, key=lambda s: _nanmean(v["hit"] for v in results[s].values()), default=None)  # ties: the first
 
 
 def calibration_table(results: dict, episodes: dict, chosen: Setting | None, args) -> str:

@@ -208,23 +208,30 @@ def shared_control_variant(run: Run) -> str | None:
     return name + ("" if world == ASSIST_WORLD else "_wst" if world == "wst_train" else f"_{world}")
 
 
-#: the footprint risk's parameters as ``envs/risk.py`` defaults them (``min_safety_range``: the reward's), with
-#: the letter that names a changed one in a variant (``uc_sac_laggy_footprint_h0.25_m0.05``)
-RISK_PARAMETERS = (("horizon", "h", 0.5), ("min_safety_range", "m", None), ("scale", "s", 0.05), ("reach", "r", 1.5))
+#: the footprint risk's parameters, with the letter that names a changed one in a variant
+#: (``uc_sac_laggy_footprint_h0.25_m0.05``)
+RISK_PARAMETERS = (("horizon", "h"), ("min_safety_range", "m"), ("scale", "s"), ("reach", "r"))
 
 
 def risk_parameters(cfg: dict) -> str:
-    """The suffix that names the ``task.risk`` parameters of a footprint-risk run that differ from the defaults
-    (:data:`RISK_PARAMETERS`; ``min_safety_range`` against ``task.reward.min_safety_range``, else 0.10), ``""``
-    when none does: runs with different risks are different variants."""
+    """The suffix that names the ``task.risk`` parameters of a footprint-risk run that differ from
+    :class:`wcrl.envs.risk.Risk`'s defaults (:data:`RISK_PARAMETERS`; ``min_safety_range`` against
+    ``task.reward.min_safety_range`` when the run has one), ``""`` when none does: runs with different risks
+    are different variants."""
+    import inspect
+
+    from ..envs.risk import Risk
+
+    defaults = inspect.signature(Risk).parameters
     out = ""
-    for key, letter, default in RISK_PARAMETERS:
-        if default is None:
-            default = _select(cfg, "task.reward.min_safety_range", 0.10)
+    for key, letter in RISK_PARAMETERS:
+        default = defaults[key].default
+        if key == "min_safety_range":
+            default = _select(cfg, "task.reward.min_safety_range", default)
         value = _select(cfg, f"task.risk.{key}")
         if isinstance(value, str) and value.startswith("${"):  # an unresolved .hydra/config.yaml: the interpolated default
             continue
-        if value is not None and default is not None and not math.isclose(float(value), float(default)):
+        if value is not None and not math.isclose(float(value), float(default)):
             out += f"_{letter}{float(value):g}"
     return out
 
