@@ -1,0 +1,7 @@
+- +experiment=assist
+- +assist_variant=imminent
+- user=laggy
+- seed=2
+- train.eval_episodes=8
+- train.save_buffer=true
+- train.progress_bar=false
