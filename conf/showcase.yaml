@@ -4,7 +4,7 @@ defaults:
   - evaluate_shared
   - _self_
 
-assist: policies/uc_sac_laggy_footprint/policy.pt   # UC-SAC with the footprint risk, trained with the laggy user on the 4.65M generalist in the procedural buildings (seed 1 of 3: docs/results/chapter4.md); any checkpoint path
+assist: policies/uc_sac_laggy_imminent/policy.pt   # UC-SAC with the imminent risk (+assist_variant=imminent), trained with the laggy user on the 4.65M generalist in the procedural buildings (seed 0 of 3, the best in-training return: docs/results/chapter4.md); any checkpoint path
 user: laggy                               # the simulated user: optimal | shaky | laggy | twitchy
 episodes: 5
 hydra:

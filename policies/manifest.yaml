@@ -7,3 +7,4 @@ lidar: policies/sac_lidar_wst/policy.pt
 generalist: policies/generalist/policy.pt
 sac_wst: policies/sac_wst/policy.pt
 uc_sac_laggy_footprint: policies/uc_sac_laggy_footprint/policy.pt
+uc_sac_laggy_footprint_h0.25_m0.05: policies/uc_sac_laggy_imminent/policy.pt

@@ -1,6 +1,6 @@
 """The showcase (the README's main command): a shipped shared-control model with the laggy user.
 
-    python -m wcrl.showcase [user=laggy] [episodes=5] [assist=policies/uc_sac_laggy_footprint/policy.pt]
+    python -m wcrl.showcase [user=laggy] [episodes=5] [assist=policies/uc_sac_laggy_imminent/policy.pt]
 
 No training: the simulated user (the shipped autonomous policy corrupted by the chosen noise model,
 Sec. 4.2) drives the combined WST scenario (all 11 subgoals) ``episodes`` times on its own and
