@@ -117,28 +117,29 @@ FIG_4_7_CLAIMS = "risk awareness: success +>5 %, lower crash rate, clearance ~+8
 #: UC-SAC with the footprint risk that flags imminent crashes (``+assist_variant=imminent``, docs/decisions.md "A
 #: risk that flags what crashes"), as :func:`wcrl.reproduce.runs.shared_control_variant` names its runs
 IMMINENT = "uc_sac_{user}_footprint_h0.25_m0.05"
+IMMINENT_LAGGY = IMMINENT.format(user="laggy")  # the laggy user's, the rows' model
 TABLES = {
     "table4_1": {"none": "none", "shaky": "uc_sac_shaky_footprint", "laggy": "uc_sac_laggy_footprint",
                  "twitchy": "uc_sac_twitchy_footprint",
                  # variants of the models (not in the thesis's table)
-                 "laggy, imminent risk": IMMINENT.format(user="laggy"),
+                 "laggy, imminent risk": IMMINENT_LAGGY,
                  "laggy, no risk discount": "uc_sac_laggy_norisk",
                  "laggy, literal risk (Eq. 4.10-4.11)": "uc_sac_laggy"},
     "table4_2": {"no assistance": "none", "original SAC + agreeability": "sac_agreeability_laggy",
                  "user-compliant SAC": "uc_sac_laggy_footprint",
-                 "user-compliant SAC, imminent risk": IMMINENT.format(user="laggy"),
+                 "user-compliant SAC, imminent risk": IMMINENT_LAGGY,
                  "user-compliant SAC, literal risk (Eq. 4.10-4.11)": "uc_sac_laggy",
                  "user-compliant SAC, no risk discount": "uc_sac_laggy_norisk"},
     # risk awareness (the footprint risk) against the same model without the risk discount
     "fig4_7": {"risk-aware": "uc_sac_laggy_footprint", "no risk": "uc_sac_laggy_norisk"},
     # the imminent-crash footprint risk against the same ablation
-    "fig4_7_imminent": {"risk-aware": IMMINENT.format(user="laggy"), "no risk": "uc_sac_laggy_norisk"},
+    "fig4_7_imminent": {"risk-aware": IMMINENT_LAGGY, "no risk": "uc_sac_laggy_norisk"},
     # the literal Eq. 4.10-4.11 risk against the same ablation
     "fig4_7_literal": {"risk-aware": "uc_sac_laggy", "no risk": "uc_sac_laggy_norisk"},
     "table4_3": {"no assistance": "none", "user-compliant SAC": "uc_sac_laggy_footprint", "DLAFF (sonar)": "dlaff_sonar",
                  "DLAFF (LiDAR)": "dlaff_lidar",
                  # the variants of the laggy model that Table 4.2 shows as well (not in the thesis's table)
-                 "user-compliant SAC, imminent risk": IMMINENT.format(user="laggy"),
+                 "user-compliant SAC, imminent risk": IMMINENT_LAGGY,
                  "user-compliant SAC, literal risk (Eq. 4.10-4.11)": "uc_sac_laggy",
                  "user-compliant SAC, no risk discount": "uc_sac_laggy_norisk"},
 }
