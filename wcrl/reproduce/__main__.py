@@ -14,6 +14,7 @@
     python -m wcrl.reproduce select --run outputs/train/<run> [--episodes 10]  # the checkpoint to ship (wst_train only)
     python -m wcrl.reproduce risk_scale [--steps 3000]                       # the Eq. 4.10-4.11 risk per world, unassisted
     python -m wcrl.reproduce risk_calibration [--steps 16000]                # how well each risk setting foresees a crash
+    python -m wcrl.reproduce braking --checkpoint P [--user twitchy]         # where an assistive model stops its user
     python -m wcrl.reproduce training_starts [--starts 20]                   # Sec. 3.5.1 starts the scripted driver recovers from
     python -m wcrl.reproduce curves --runs outputs/train/a outputs/train/b  # in-training eval curves side by side
     python -m wcrl.reproduce coverage [--worlds procedural wst_train] [--set k=v]  # training starts that see open space
@@ -115,6 +116,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--assist", default="uc_sac_laggy_dr")
     p.add_argument("--out", default=str(RESULTS / "ch5"))
 
+    from .braking import add_parser as _add_braking
     from .coverage import add_parser as _add_coverage
     from .curves import add_parser as _add_curves
     from .risk_calibration import add_parser as _add_risk_calibration
@@ -126,6 +128,7 @@ def parser() -> argparse.ArgumentParser:
     _add_select(sub)
     _add_risk_scale(sub)
     _add_risk_calibration(sub)
+    _add_braking(sub)
     _add_training_starts(sub)
     _add_curves(sub)
     _add_coverage(sub)
@@ -229,6 +232,9 @@ def main(argv: list[str] | None = None):
     if args.table == "risk_calibration":
         from .risk_calibration import run_risk_calibration
         return run_risk_calibration(args)
+    if args.table == "braking":
+        from .braking import run_braking
+        return run_braking(args)
     if args.table == "training_starts":
         from .training_starts import run_training_starts
         return run_training_starts(args)
