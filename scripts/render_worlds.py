@@ -4,6 +4,7 @@
     python scripts/render_worlds.py --check-paths     # ... and report the free fraction of each path
     python scripts/render_worlds.py --worlds arena --out /tmp/w
     python scripts/render_worlds.py --procedural 4    # also 4 generated buildings -> docs/worlds/procedural_<seed>.png
+    python scripts/render_worlds.py --procedural 2 --worlds --prefix corridors --generator room_p=0.0 ...  # other generator keys
 
 The arena (Fig. 4.2) has no fixed layout: its figure shows one layout sampled by the simulator
 (``WheelchairSim(world, seed=0).respawn_arena()``) with a start pose and goals drawn the way the
@@ -25,6 +26,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import yaml
 import pybullet as pb
 
 from wcrl.geometry import point_along, polyline_length
@@ -145,15 +147,19 @@ def render_arena(world: World, path: Path, n_goals: int | None = None, seed: int
     fig.savefig(path, dpi=dpi, bbox_inches="tight", pad_inches=0.1)
 
 
-def render_generated(seed: int, path: Path, dpi: int = 120) -> None:
-    """One generated building (``world=procedural``'s generator, seed ``seed``) with one episode's
-    start pose and goals, drawn as a scenario."""
+def render_generated(seed: int, path: Path, dpi: int = 120, generator: dict | None = None) -> None:
+    """One generated building (``world=procedural``'s generator, seed ``seed``; ``generator``: its keys
+    changed, as ``world.generator.<key>=<value>`` would) with one episode's start pose and goals, drawn
+    as a scenario."""
     from dataclasses import replace
 
     from wcrl.envs.factory import _generator_config
-    from wcrl.sim.generator import generate_world
+    from wcrl.sim.generator import GeneratorConfig, generate_world
 
-    gen = generate_world(_generator_config({}), np.random.default_rng(seed))
+    cfg = _generator_config({})
+    if generator:
+        cfg = GeneratorConfig.from_mapping({**cfg.to_dict(), **generator})
+    gen = generate_world(cfg, np.random.default_rng(seed))
     sim = WheelchairSim(gen.world)
     try:
         scenario, _ = gen.episode(np.random.default_rng(seed), sim.pose_is_free)
@@ -174,10 +180,19 @@ def main(argv=None) -> int:
     ap.add_argument("--dpi", type=int, default=120)
     ap.add_argument("--procedural", type=int, default=0, metavar="N",
                     help="also draw N generated buildings (seeds 0..N-1, conf/world/procedural.yaml) with an episode each")
+    ap.add_argument("--generator", nargs="*", default=[], metavar="KEY=VALUE",
+                    help="with --procedural: generator keys changed (YAML values), e.g. room_p=0.0 corridor_width=[1.0,1.5]")
+    ap.add_argument("--prefix", default="procedural", help="with --procedural: file names <prefix>_<seed>.png")
     args = ap.parse_args(argv)
+    generator = {}
+    for item in args.generator:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            ap.error(f"--generator: expected KEY=VALUE, got {item!r}")
+        generator[key] = yaml.safe_load(value)
     for seed in range(args.procedural):
-        render_generated(seed, args.out / f"procedural_{seed}.png", args.dpi)
-    names = args.worlds or available_worlds()
+        render_generated(seed, args.out / f"{args.prefix}_{seed}.png", args.dpi, generator)
+    names = available_worlds() if args.worlds is None else args.worlds  # --worlds with no names: none
     for name in names:
         world = load_world(name)
         png = args.out / f"{world.name}.png"
