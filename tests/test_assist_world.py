@@ -20,9 +20,29 @@ def test_assist_trains_in_the_procedural_buildings_with_track_sized_gaps():
     cfg = compose("train", ["+experiment=assist", "user=laggy"])
     assert cfg.world.name == "procedural" == ASSIST_WORLD and cfg.task.reward.mode == "shared_control"
     gen = _generator_config(cfg)
-    assert gen.door_width[0] == pytest.approx(0.9) and gen.corridor_width[0] == pytest.approx(1.0)
-    assert gen.corridor_width[1] >= 1.5 and gen.n_goals == 3
+    assert gen.door_width == pytest.approx((0.9, 1.0)) and gen.corridor_width == pytest.approx((1.0, 1.5))
+    assert gen.n_goals == 3 and gen.room_p == 0.0 and gen.open_hall_p == 0.0  # corridor networks
     assert compose("train", ["+experiment=assist", "user=laggy", "world=arena"]).world.name == "arena"
+
+
+def test_assist_corridor_networks_generate_episodes_with_reachable_goals():
+    """docs/decisions.md "Corridor networks for the assistive agents": with no rooms the episodes start in the
+    2 m junction squares (the turn in place fits: ``start_clearance``) and their goals are reachable."""
+    from wcrl.envs.factory import _generator_config
+    from wcrl.sim.generator import generate_world
+    from wcrl.sim.simulator import WheelchairSim
+
+    gen_cfg = _generator_config(compose("train", ["+experiment=assist", "user=laggy"]))
+    assert gen_cfg.junction_min / 2 >= gen_cfg.start_clearance
+    for seed in (0, 1):
+        gen = generate_world(gen_cfg, np.random.default_rng(seed))
+        sim = WheelchairSim(gen.world)
+        try:
+            scenario, pose = gen.episode(np.random.default_rng(seed), sim.pose_is_free)
+        finally:
+            sim.close()
+        assert 1 <= len(scenario.subgoals) <= gen_cfg.n_goals
+        assert all(gen.reachable((pose.x, pose.y), g) for g in scenario.subgoals[:1])
 
 
 def test_passage_width_and_risk_stats():

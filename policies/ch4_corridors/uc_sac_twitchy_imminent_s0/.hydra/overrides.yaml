@@ -1,0 +1,14 @@
+- +experiment=assist
+- +assist_variant=imminent
+- user=twitchy
+- seed=0
+- world.generator.room_p=0.0
+- world.generator.hall_p=0.0
+- world.generator.junction_min=2.0
+- world.generator.corridor_width=[1.0,1.5]
+- world.generator.door_width=[0.9,1.0]
+- world.generator.cell_size=7.0
+- world.generator.stub_p=0.0
+- train.eval_episodes=8
+- train.save_buffer=true
+- train.progress_bar=false
