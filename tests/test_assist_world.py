@@ -42,7 +42,7 @@ def test_assist_corridor_networks_generate_episodes_with_reachable_goals():
         finally:
             sim.close()
         assert 1 <= len(scenario.subgoals) <= gen_cfg.n_goals
-        assert all(gen.reachable((pose.x, pose.y), g) for g in scenario.subgoals[:1])
+        assert all(gen.reachable((pose.x, pose.y), g) for g in scenario.subgoals)
 
 
 def test_passage_width_and_risk_stats():

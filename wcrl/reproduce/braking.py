@@ -83,14 +83,16 @@ def measure(checkpoint: str, world: str, user: str | None = None, steps: int = 4
     import torch
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-    from ..envs.risk import passage_width, sensor_groups
+    from ..envs.risk import Risk, passage_width, sensor_groups
+    from ..envs.shared_control import _transforms
 
     if steps < 1 or num_envs < 1:
         raise ValueError(f"steps and num_envs must be >= 1, got {steps}, {num_envs}")
     env, policy, user_name = _build(str(checkpoint), user, world, num_envs, seed)
     try:
         mounts = np.asarray(env.base_env.sim.layouts["sonar"].mounts, dtype=float).reshape(-1, 3)
-        groups = sensor_groups(mounts[:, 2], mounts[:, 0], 75.0)
+        risk = next((t for t in _transforms(env.transform) if isinstance(t, Risk)), None)  # the run's side sonars
+        groups = risk.groups if risk is not None else sensor_groups(mounts[:, 2], mounts[:, 0])
         with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
             td = env.rollout(math.ceil(steps / num_envs), policy, break_when_any_done=False)
     finally:
